@@ -1,0 +1,56 @@
+"""The four Hill-based knee-extensor models of the thesis, written once in CasADi symbols."""
+
+from .base import OUTPUT_UNITS, STATE_UNITS, KneeModel, jacobian_function, ode_function, outputs_function
+from .complete import Complete
+from .components import Smoothing
+from .controls import Burst, Control, FunctionControl, Passive, PiecewiseConstant, PiecewiseLinear
+from .minimal import Minimal
+from .parameters import PASSIVE_EP, KneeParameters
+from .reduced import Reduced
+from .simplified_complete import SimplifiedComplete
+from .simulate import SimulationFailed, Trajectory, simulate
+
+MODELS: dict[str, KneeModel] = {
+    "complete": Complete(),
+    "simplified_complete": SimplifiedComplete(),
+    "reduced": Reduced(),
+    "minimal": Minimal(),
+}
+"""Every model by name (CLI spelling uses hyphens: ``simplified-complete``)."""
+
+
+def get_model(name: str) -> KneeModel:
+    """The model called ``name`` (``simplified-complete`` and ``simplified_complete`` both work)."""
+    key = name.replace("-", "_")
+    if key not in MODELS:
+        known = ", ".join(k.replace("_", "-") for k in MODELS)
+        raise KeyError(f"unknown model {name!r}; choose one of: {known}")
+    return MODELS[key]
+
+
+__all__ = [
+    "MODELS",
+    "OUTPUT_UNITS",
+    "PASSIVE_EP",
+    "STATE_UNITS",
+    "Burst",
+    "Complete",
+    "Control",
+    "FunctionControl",
+    "KneeModel",
+    "KneeParameters",
+    "Minimal",
+    "Passive",
+    "PiecewiseConstant",
+    "PiecewiseLinear",
+    "Reduced",
+    "SimplifiedComplete",
+    "SimulationFailed",
+    "Smoothing",
+    "Trajectory",
+    "get_model",
+    "jacobian_function",
+    "ode_function",
+    "outputs_function",
+    "simulate",
+]
