@@ -56,6 +56,8 @@ class KneeModel(abc.ABC):
     label: ClassVar[str]
     state_names: ClassVar[tuple[str, ...]]
     uses_rho: ClassVar[bool] = True
+    nonnegative: ClassVar[tuple[str, ...]] = ()
+    """States the model requires to stay >= 0 (the reduced model's ``Ft``); the OCP layer bounds them."""
     smooth_note: ClassVar[str] = ""
 
     @abc.abstractmethod

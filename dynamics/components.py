@@ -51,7 +51,7 @@ class Smoothing:
     """[m] kinks in muscle and tendon length: ``lms``, ``lmc`` (Fp, f) and ``lts`` (Ft(lt))."""
     force: float = 0.5
     """[N] switches in force: Kt at 0 and ``Ftc``, lt(Ft) at 0 and ``Ftc``, the minimal model's max(0, ·)."""
-    velocity: float = 1e-3
+    velocity: float = 1e-2
     """[-] cube root near zero and saturation at ±1, both in normalised fibre velocity ``lm_dot/Vmax``."""
     activation: float = 1e-3
     """[-] the τact/τdeact switch in ``n − a``, the reduced model's switch at ``a = c``, clips of ``a``."""

@@ -28,6 +28,7 @@ class Reduced(KneeModel):
     name = "reduced"
     label = "reduced (4 states)"
     state_names = ("phi", "phi_dot", "Ft", "a")
+    nonnegative = ("Ft",)
     smooth_note = (
         "smoothed: Fl floor, Fp and f kinks at lms/lmc, Kt and lt(Ft) switches at 0/Ftc, branch switch at "
         "a = c, tau switch, clip of a in exp(a/rho)"

@@ -1,0 +1,119 @@
+"""Initial guesses: from a forward simulation, from a previous solution (warm start), or linear.
+
+The default (:func:`simulation_guess`) simulates the problem's own smoothed model under a burst ``n = 1`` on
+``[0, t_off]``. When the problem fixes a final angle (minimum-time extension), ``t_off`` is found by bisection so
+that the leg's smallest angle just reaches the target; the arrival time becomes the guess of ``T``. At that
+instant ``φ̇ = 0``, so the guess already satisfies ``φ(T) = target``, ``φ̇(T) = 0`` and has the bang-bang
+switching structure of the optimum. Otherwise the thesis' burst (0.2 s) is used, and for a free final time that
+maximises an output, ``T`` starts at the time that output peaks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from dynamics import Burst, Control, Trajectory, simulate
+
+from .collocation import Transcription
+from .problem import FreeTime, MaximizeFinalOutput
+
+if TYPE_CHECKING:
+    from .solution import Solution
+
+
+@dataclass(frozen=True)
+class Guess:
+    """A guess in physical units on the transcription's points, and where it came from."""
+
+    X: np.ndarray
+    U: np.ndarray
+    T: float
+    source: str
+
+
+def _on_points(trans: Transcription, traj: Trajectory, control: Control, T: float, source: str) -> Guess:
+    times = trans.point_times(T)
+    X = traj.state_at(np.clip(times, traj.t[0], traj.t[-1]))
+    mesh = times[:: trans.scheme.m]
+    U = np.array([control(0.5 * (a + b)) for a, b in zip(mesh[:-1], mesh[1:], strict=True)])
+    return Guess(X, U, T, source)
+
+
+def _clip_time(trans: Transcription, T: float) -> float:
+    ft = trans.problem.final_time
+    if isinstance(ft, FreeTime):
+        return float(np.clip(T, ft.lower, ft.upper))
+    return float(ft)
+
+
+def simulation_guess(trans: Transcription, control: Control | None = None) -> Guess:
+    """Forward-simulation guess (see the module docstring); ``control`` replaces the default burst."""
+    prob = trans.problem
+    model, p, s = prob.model, prob.params, prob.smoothing
+    x0 = prob.initial_state()
+    horizon = prob.final_time.upper if isinstance(prob.final_time, FreeTime) else float(prob.final_time)
+    if "phi" in prob.terminal and control is None:
+        target = prob.terminal["phi"]
+
+        def reach(t_off: float) -> tuple[float, float, Trajectory, Burst]:
+            control = Burst(0.0, t_off)
+            traj = simulate(model, p, control, min(horizon, t_off + 0.3), x0, smoothing=s, rtol=1e-6)
+            phi_min, t_min = traj.extremum("phi", "min")
+            return phi_min, t_min, traj, control
+
+        lo, hi = 0.02, 0.6
+        best = reach(hi)
+        if best[0] > target:
+            raise ValueError(
+                f"unreachable target: phi = {target:g} rad is not reached even with full activation for {hi:g} s "
+                f"(closest {best[0]:.4f} rad); check the parameters"
+            )
+        for _ in range(18):
+            mid = 0.5 * (lo + hi)
+            cand = reach(mid)
+            if cand[0] > target:
+                lo = mid
+            else:
+                hi, best = mid, cand
+            if hi - lo < 2e-4:
+                break
+        _, t_min, traj, control = best
+        return _on_points(trans, traj, control, _clip_time(trans, t_min), f"simulation: burst 0-{hi:.4f} s")
+    source = "simulation: burst 0-0.2 s" if control is None else f"simulation: {control!r}"
+    control = Burst(0.0, 0.2) if control is None else control
+    traj = simulate(model, p, control, horizon, x0, smoothing=s, rtol=1e-6)
+    T = prob.time_guess()
+    if isinstance(prob.final_time, FreeTime) and isinstance(prob.objective, MaximizeFinalOutput):
+        ft = prob.final_time
+        tt = np.linspace(ft.lower, ft.upper, 400)
+        name = prob.objective.name
+        vals = np.array([traj.value_at(name, t) for t in tt]) - prob.objective.time_weight * tt
+        T = float(tt[int(np.argmax(vals))])
+    return _on_points(trans, traj, control, _clip_time(trans, T), source)
+
+
+def warm_start_guess(trans: Transcription, previous: Solution) -> Guess:
+    """A previous solution, re-interpolated onto this transcription's points (its ``T`` scaled along)."""
+    T = _clip_time(trans, previous.t_final)
+    times = trans.point_times(T) * (previous.t_final / T)
+    X = previous.evaluate(times)
+    mesh = times[:: trans.scheme.m]
+    U = previous.control(0.5 * (mesh[:-1] + mesh[1:]))
+    return Guess(X, U, T, f"warm start from a {previous.options.scheme} solution with N={previous.n_intervals}")
+
+
+def linear_guess(trans: Transcription) -> Guess:
+    """States linear from ``x0`` to the terminal conditions (others held), ``n = 0.5``, ``T`` = its guess."""
+    prob = trans.problem
+    x0 = prob.initial_state()
+    x1 = x0.copy()
+    for name, value in prob.terminal.items():
+        if name in prob.model.state_names:
+            x1[prob.model.index(name)] = value
+    T = prob.time_guess()
+    s = trans.point_times(T) / T
+    X = x0[:, None] + (x1 - x0)[:, None] * s[None, :]
+    return Guess(X, np.full(trans.n_intervals, 0.5), T, "linear")

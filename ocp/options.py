@@ -1,0 +1,83 @@
+"""Numerical options of the collocation transcription and of IPOPT (the method, apart from the problem)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+SCHEMES = ("lgr", "hermite-simpson", "trapezoidal")
+ORDERS = {"hermite-simpson": 4, "trapezoidal": 2}
+"""Declared orders of accuracy; LGR of degree d has order 2d − 1 (Radau IIA)."""
+
+
+@dataclass(frozen=True)
+class CollocationOptions:
+    """How to transcribe and solve.
+
+    ``n_intervals`` mesh intervals (equal, or graded by ``mesh_grading``); the neural input is constant on each interval (for every
+    scheme), which is exactly what the replay integrates. ``degree`` applies to LGR only.
+    """
+
+    n_intervals: int = 50
+    scheme: str = "lgr"
+    degree: int = 3
+    hessian: str = "exact"
+    tol: float = 1e-8
+    max_iter: int = 3000
+    print_level: int = 5
+    linear_solver: str = "mumps"
+    mu_strategy: str = "adaptive"
+    control_regularization: float = 1e-6
+    """Weight of ``Σ (n_k − n_{k−1})²`` added to the scaled objective, against chattering on flat arcs; the
+    reported objective excludes it."""
+    mesh_grading: float = 1.0
+    """Ratio of the first interval's length to the last's (geometric grading); 1 = uniform mesh, > 1 refines
+    toward the final time (where a peak-force problem needs resolution), < 1 toward the start."""
+    ipopt_extra: tuple[tuple[str, Any], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_intervals, int) or self.n_intervals < 2:
+            raise ValueError(f"CollocationOptions.n_intervals must be an integer >= 2, got {self.n_intervals!r}")
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"CollocationOptions.scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}")
+        if not isinstance(self.degree, int) or not 1 <= self.degree <= 9:
+            raise ValueError(f"CollocationOptions.degree must be an integer in [1, 9], got {self.degree!r}")
+        if self.hessian not in ("exact", "limited-memory"):
+            raise ValueError(f"CollocationOptions.hessian must be 'exact' or 'limited-memory', got {self.hessian!r}")
+        if not self.tol > 0:
+            raise ValueError(f"CollocationOptions.tol must be > 0, got {self.tol!r}")
+        if not (isinstance(self.mesh_grading, int | float) and 1e-3 <= self.mesh_grading <= 1e3):
+            raise ValueError(f"CollocationOptions.mesh_grading must lie in [0.001, 1000], got {self.mesh_grading!r}")
+        if not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ValueError(f"CollocationOptions.max_iter must be an integer >= 1, got {self.max_iter!r}")
+
+    def mesh_fractions(self) -> np.ndarray:
+        """Interval lengths as fractions of ``T`` (sum 1), geometric from first to last by ``mesh_grading``."""
+        N = self.n_intervals
+        w = self.mesh_grading ** (-np.arange(N) / max(N - 1, 1))
+        return w / w.sum()
+
+    @property
+    def order(self) -> int:
+        """Declared order of the scheme."""
+        return 2 * self.degree - 1 if self.scheme == "lgr" else ORDERS[self.scheme]
+
+    def ipopt_options(self) -> dict[str, Any]:
+        opts: dict[str, Any] = {
+            "tol": self.tol,
+            "max_iter": self.max_iter,
+            "print_level": self.print_level,
+            "linear_solver": self.linear_solver,
+            "mu_strategy": self.mu_strategy,
+            "hessian_approximation": self.hessian,
+            "sb": "yes",
+        }
+        opts.update(dict(self.ipopt_extra))
+        return opts
+
+    def describe(self) -> dict[str, Any]:
+        d = {k: v for k, v in vars(self).items() if k != "ipopt_extra"}
+        d["ipopt_extra"] = [list(kv) for kv in self.ipopt_extra]
+        return d

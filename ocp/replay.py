@@ -1,0 +1,97 @@
+"""Replay: integrate the exact (unsmoothed) model under the optimal control and compare with the optimiser.
+
+The control is the solution's own piecewise-constant ``n(t)`` (the transcription's assumption), the integrator
+the adaptive stiff simulator of the dynamics layer, restarting at every mesh node. A control that only works
+inside the NLP shows up here as a large ``final_state_error`` or a negative ``min_phi``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dynamics import Trajectory, simulate
+
+from .solution import Solution
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayReport:
+    """Deviation of the replay from the optimiser's trajectory, per state, on a dense grid."""
+
+    trajectory: Trajectory
+    t: np.ndarray
+    replay_states: np.ndarray
+    optimum_states: np.ndarray
+    state_names: tuple[str, ...]
+    max_abs_error: dict[str, float]
+    rms_error: dict[str, float]
+    final_state_error: dict[str, float]
+    min_phi: float
+    t_min_phi: float
+    success: bool
+    message: str
+    nfev: int
+
+    @property
+    def final_angle_error(self) -> float:
+        """``φ_replay(T) − φ_opt(T)`` [rad]; for a target ``φ(T) = 0`` it is the miss."""
+        return self.final_state_error["phi"]
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "final_angle_error": self.final_angle_error,
+            "final_angular_velocity_error": self.final_state_error["phi_dot"],
+            "max_angle_error": self.max_abs_error["phi"],
+            "rms_angle_error": self.rms_error["phi"],
+            "min_angle": self.min_phi,
+            "t_min_angle": self.t_min_phi,
+            "max_abs_error": self.max_abs_error,
+            "rms_error": self.rms_error,
+            "final_state_error": self.final_state_error,
+            "success": self.success,
+            "message": self.message,
+            "nfev": self.nfev,
+        }
+
+
+def replay(solution: Solution, method: str = "LSODA", rtol: float = 1e-10, atol_scale: float = 1e-11) -> ReplayReport:
+    """Replay ``solution``'s control on the exact model (see the module docstring)."""
+    prob = solution.problem
+    traj = simulate(
+        prob.model,
+        prob.params,
+        solution.control_function(),
+        solution.t_final,
+        prob.initial_state(),
+        method=method,
+        rtol=rtol,
+        atol_scale=atol_scale,
+        smoothing=None,
+    )
+    t = solution.dense_times()
+    rep = traj.state_at(t)
+    opt = solution.evaluate(t)
+    names = prob.model.state_names
+    err = rep - opt
+    max_abs = {s: float(np.max(np.abs(err[i]))) for i, s in enumerate(names)}
+    rms = {s: float(np.sqrt(np.mean(err[i] ** 2))) for i, s in enumerate(names)}
+    final = {s: float(err[i, -1]) for i, s in enumerate(names)}
+    min_phi, t_min = traj.extremum("phi", "min")
+    return ReplayReport(
+        trajectory=traj,
+        t=t,
+        replay_states=rep,
+        optimum_states=opt,
+        state_names=names,
+        max_abs_error=max_abs,
+        rms_error=rms,
+        final_state_error=final,
+        min_phi=min_phi,
+        t_min_phi=t_min,
+        success=traj.success,
+        message=traj.message,
+        nfev=traj.nfev,
+    )

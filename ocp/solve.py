@@ -1,0 +1,123 @@
+"""One entry point: ``solve(problem, options) -> Solution``; a non-optimal IPOPT return raises ``SolveFailed``."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from dynamics import Control
+
+from .collocation import Transcription, transcribe
+from .guess import Guess, linear_guess, simulation_guess, warm_start_guess
+from .options import CollocationOptions
+from .problem import MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
+from .solution import Solution, SolveFailed
+
+SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+HINTS = {
+    "Infeasible_Problem_Detected": "the target may be unreachable: check terminal conditions, bounds and the final-time "
+    "upper bound",
+    "Maximum_Iterations_Exceeded": "raise max_iter, start from a warm start, or use a coarser mesh first",
+    "Restoration_Failed": "the iterate got stuck; try another guess (warm start or a different mesh)",
+    "Maximum_CpuTime_Exceeded": "raise the time limit",
+    "Error_In_Step_Computation": "the KKT system is singular; try hessian='limited-memory' or another mesh",
+    "Invalid_Number_Detected": "the model produced NaN/Inf; check parameters and bounds",
+}
+
+
+def _violation(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    if values.size == 0:
+        return 0.0
+    over = np.maximum(values - hi, 0.0)
+    under = np.maximum(lo - values, 0.0)
+    return float(np.max(np.maximum(over, under)))
+
+
+def _physical_objective(trans: Transcription, f: float) -> float:
+    obj = trans.problem.objective
+    if isinstance(obj, MinimizeFinalTime):
+        return f * trans.objective_scale
+    if isinstance(obj, MaximizeFinalOutput | MaximizeIntegral):
+        return -f * trans.objective_scale
+    raise TypeError(type(obj))
+
+
+def initial_guess(trans: Transcription, guess: Any) -> Guess:
+    if guess is None or guess == "simulation":
+        return simulation_guess(trans)
+    if guess == "linear":
+        return linear_guess(trans)
+    if isinstance(guess, Solution):
+        return warm_start_guess(trans, guess)
+    if isinstance(guess, Guess):
+        return guess
+    if isinstance(guess, Control):
+        return simulation_guess(trans, guess)
+    raise ValueError(f"guess must be 'simulation', 'linear', a Solution or a Guess, got {guess!r}")
+
+
+def solve(
+    problem: OcpProblem,
+    options: CollocationOptions | None = None,
+    guess: Any = None,
+) -> Solution:
+    """Transcribe ``problem`` by direct collocation and solve it with IPOPT.
+
+    ``guess``: ``None``/``"simulation"`` (default, a forward simulation), a neural input to simulate
+    (a :class:`dynamics.Control`), ``"linear"``, or a previous :class:`Solution` (warm start). Raises :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does
+    not return an optimal point; the last iterate is attached as ``error.iterate``.
+    """
+    options = options or CollocationOptions()
+    started = time.perf_counter()
+    trans = transcribe(problem, options)
+    g0 = initial_guess(trans, guess)
+    w0 = trans.pack(g0.X, g0.U, g0.T)
+    solver = ca.nlpsol(
+        "knee_ocp", "ipopt", trans.nlp, {"ipopt": options.ipopt_options(), "print_time": False, "error_on_fail": False}
+    )
+    build = time.perf_counter() - started
+    t0 = time.perf_counter()
+    res = solver(x0=w0, lbx=trans.lbx, ubx=trans.ubx, lbg=trans.lbg, ubg=trans.ubg)
+    wall = time.perf_counter() - t0
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    iterations = int(stats.get("iter_count", -1))
+    w = np.asarray(res["x"]).ravel()
+    g = np.asarray(res["g"]).ravel()
+    violation = max(_violation(g, trans.lbg, trans.ubg), _violation(w, trans.lbx, trans.ubx))
+    X, U, T = trans.unpack(w)
+    f = float(res["f"])
+    if status not in SUCCESS or not bool(stats.get("success", False)):
+        hint = HINTS.get(status, "see IPOPT's log")
+        raise SolveFailed(
+            f"{problem.name} on the {problem.model.name} model did not converge: IPOPT status {status} after "
+            f"{iterations} iterations (constraint violation {violation:.2e}); {hint}",
+            status,
+            iterations,
+            {"X": X, "n": U, "T": T, "objective": f, "max_constraint_violation": violation},
+        )
+    sol = Solution(
+        problem=problem,
+        options=options,
+        tau=trans.scheme.tau,
+        t_points=trans.point_times(T),
+        x_points=X,
+        n=np.clip(U, 0.0, 1.0),
+        t_final=T,
+        status=status,
+        success=True,
+        iterations=iterations,
+        objective=_physical_objective(trans, f),
+        wall_time_s=wall,
+        build_time_s=build,
+        max_constraint_violation=violation,
+        guess=g0.source,
+        ipopt_objective=f,
+    )
+    phi = sol.output("phi", sol.dense_times())
+    object.__setattr__(sol, "min_phi", float(phi.min()))
+    return sol

@@ -1,0 +1,87 @@
+"""Maximum tendon force: the largest tendon force a neural input can produce from rest hanging, never
+hyperextending (the thesis' second open question, Chapter VIII)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynamics import Burst, Control, KneeParameters, PiecewiseConstant, get_model
+from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MaximizeIntegral, OcpProblem
+from ocp.multistart import MultiStartResult, solve_multistart
+
+VARIANTS = ("peak", "extension", "impulse")
+
+TIE_WEIGHT = 1.0
+"""[N/s] The peak is ``Ft(t_f)`` at a free ``t_f``; because the hanging rest is an equilibrium, waiting does not
+change the reachable peak, so ``t_f`` is not unique. We maximise ``Ft(t_f) − 1 N/s · t_f``: among equal peaks the
+earliest wins, and the tie-break costs at most 1 N at ``t_f = 1 s``."""
+
+
+def max_tendon_force(
+    model: str = "minimal",
+    params: KneeParameters | None = None,
+    variant: str = "peak",
+    t_final: float | None = None,
+) -> OcpProblem:
+    """The maximum-tendon-force problem; ``variant`` says what is maximised:
+
+    * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.005, t_final or 1] s`` (minus the tie-break above),
+      subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak.
+    * ``extension``: the same with ``φ̇ ≤ 0`` throughout — the leg only ever extends (the literal reading of
+      "the most force in the tendon during extension").
+    * ``impulse``: ``∫₀ᵀ Ft dt`` over the fixed horizon ``T = t_final`` (default 0.3 s).
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
+    m = get_model(model)
+    p = params or KneeParameters()
+    if t_final is not None and not t_final > 0.005:
+        raise ValueError(f"t_final must be > 0.005 s, got {t_final:g}")
+    if variant == "impulse":
+        return OcpProblem(
+            name="max-force-impulse",
+            model=m,
+            params=p,
+            objective=MaximizeIntegral("Ft"),
+            final_time=0.3 if t_final is None else float(t_final),
+            description="maximise the tendon impulse integral of Ft dt over a fixed horizon",
+        )
+    upper = 1.0 if t_final is None else float(t_final)
+    bounds = {"phi_dot": (None, 0.0)} if variant == "extension" else {}
+    return OcpProblem(
+        name=f"max-force-{variant}",
+        model=m,
+        params=p,
+        objective=MaximizeFinalOutput("Ft", time_weight=TIE_WEIGHT),
+        final_time=FreeTime(0.005, upper, min(0.1, upper)),
+        bounds=bounds,
+        description=(
+            "maximise the tendon force Ft(t_f) at a free t_f"
+            + (" with phi_dot <= 0 throughout (extension only)" if variant == "extension" else "")
+        ),
+    )
+
+
+def _rise_fall_rise(t_off: float, t_on: float) -> PiecewiseConstant:
+    """Activate, let go, and activate again while the leg falls back (an eccentric contraction)."""
+    return PiecewiseConstant(np.array([0.0, t_off, t_on, 10.0]), np.array([1.0, 0.0, 1.0]))
+
+
+def guess_controls(variant: str) -> list[Control]:
+    """The neural inputs whose forward simulations seed the multi-start (the thesis' burst first).
+
+    One guess is not enough here: the burst's peak (at its very start) is a local optimum of ``peak``, and the
+    better optima use the leg's fall to stretch the active muscle (``Fv`` up to 2), which no single burst shows.
+    """
+    burst = Burst(0.0, 0.2)
+    if variant == "peak":
+        return [burst, _rise_fall_rise(0.1, 0.4), _rise_fall_rise(0.15, 0.4), _rise_fall_rise(0.05, 0.3)]
+    if variant == "extension":
+        return [burst, Burst(0.0, 0.05), Burst(0.0, 0.12)]
+    return [burst, Burst(0.0, 0.15), Burst(0.0, 0.25)]
+
+
+def solve_max_force(problem: OcpProblem, options: CollocationOptions | None = None) -> MultiStartResult:
+    """Solve a :func:`max_tendon_force` problem from every guess of :func:`guess_controls`; keep the best."""
+    variant = problem.name.removeprefix("max-force-")
+    return solve_multistart(problem, options, list(guess_controls(variant)), maximize=True)
