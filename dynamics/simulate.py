@@ -148,8 +148,14 @@ class Trajectory:
 
 
 def _segment_times(control: Control, t0: float, tf: float) -> list[float]:
-    inner = sorted({b for b in control.breakpoints() if t0 < b < tf})
-    return [t0, *inner, tf]
+    """Restart times: the input's breakpoints inside ``(t0, tf)``, dropping any closer than 1e-12·span to the
+    previous one (rounding duplicates would give the integrator an empty segment)."""
+    gap = 1e-12 * (tf - t0)
+    times = [t0]
+    for b in sorted(control.breakpoints()):
+        if times[-1] + gap < b < tf - gap:
+            times.append(b)
+    return [*times, tf]
 
 
 def simulate(

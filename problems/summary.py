@@ -1,0 +1,40 @@
+"""The JSON-ready summary of a solve and its replay (shared by the CLI, comparisons and benchmarks)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ocp.replay import ReplayReport
+from ocp.solution import Solution
+
+
+def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[str, Any]:
+    """Problem, mesh, IPOPT's record, the optimum's peak tendon force and the replay's deviations."""
+    peak, t_peak = solution.peak("Ft")
+    out: dict[str, Any] = {
+        "problem": solution.problem.name,
+        "model": solution.model.name,
+        "scheme": solution.options.scheme,
+        "degree": solution.options.degree if solution.options.scheme == "lgr" else None,
+        "nodes": solution.n_intervals,
+        "mesh_grading": solution.options.mesh_grading,
+        "hessian": solution.options.hessian,
+        "success": solution.success,
+        "status": solution.status,
+        "iterations": solution.iterations,
+        "objective": solution.objective,
+        "objective_description": solution.problem.objective.describe(),
+        "final_time": solution.t_final,
+        "peak_tendon_force": peak,
+        "t_peak_tendon_force": t_peak,
+        "solve_seconds": solution.wall_time_s,
+        "build_seconds": solution.build_time_s,
+        "max_constraint_violation": solution.max_constraint_violation,
+        "min_angle": solution.min_phi,
+        "guess": solution.guess,
+        "params_changed": solution.problem.params.changes(),
+        "smoothing": solution.problem.model.smooth_note,
+    }
+    if report is not None:
+        out["replay"] = report.summary()
+    return out

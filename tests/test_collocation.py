@@ -1,0 +1,102 @@
+"""The transcription against analytic answers: a double integrator's minimum time and each scheme's order."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from dynamics import OUTPUT_UNITS, KneeModel, KneeParameters
+from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MinimizeFinalTime, OcpProblem, solve
+
+U_MAX = 1.0
+DISTANCE = 1.0
+
+
+class DoubleIntegrator(KneeModel):
+    """``φ̈ = U_MAX·(1 − 2n)``: full input brakes, none accelerates back (a sliding mass on the knee's names)."""
+
+    name = "double_integrator"
+    label = "double integrator"
+    state_names = ("phi", "phi_dot")
+    uses_rho = False
+
+    def evaluate(self, x, n, p, s):
+        acc = U_MAX * (1.0 - 2.0 * n)
+        out = {k: 0.0 * x[0] for k in OUTPUT_UNITS}
+        out["phi_ddot"] = acc
+        return [x[1], acc], out
+
+
+class Pendulum(KneeModel):
+    """``φ̈ = −sin(φ − 2)``, no input: a smooth nonlinear test of the collocation equations alone."""
+
+    name = "pendulum"
+    label = "pendulum"
+    state_names = ("phi", "phi_dot")
+    uses_rho = False
+
+    def evaluate(self, x, n, p, s):
+        acc = -ca.sin(x[0] - 2.0) + 0.0 * n
+        out = {k: 0.0 * x[0] for k in OUTPUT_UNITS}
+        return [x[1], acc], out
+
+
+def _double_integrator_problem() -> OcpProblem:
+    return OcpProblem(
+        name="min-time",
+        model=DoubleIntegrator(),
+        params=KneeParameters(),
+        objective=MinimizeFinalTime(),
+        final_time=FreeTime(0.5, 5.0, 1.5),
+        x0=(DISTANCE, 0.0),
+        terminal={"phi": 0.0, "phi_dot": 0.0},
+    )
+
+
+@pytest.mark.parametrize("scheme", ["lgr", "hermite-simpson", "trapezoidal"])
+def test_double_integrator_minimum_time(scheme):
+    # T* = 2·sqrt(d/u_max); with an even N the switch falls on a node and every scheme is exact for this
+    # piecewise-quadratic motion, so T is recovered to the NLP tolerance.
+    sol = solve(
+        _double_integrator_problem(), CollocationOptions(n_intervals=10, scheme=scheme, print_level=0), "linear"
+    )
+    assert sol.status == "Solve_Succeeded"
+    assert sol.t_final == pytest.approx(2.0 * math.sqrt(DISTANCE / U_MAX), abs=1e-6)
+    assert np.all(sol.n[:5] > 0.999) and np.all(sol.n[5:] < 1e-3), "bang-bang: brake first, then accelerate back"
+    assert sol.max_constraint_violation < 1e-7
+
+
+def _pendulum_error(scheme: str, N: int, degree: int = 3) -> float:
+    prob = OcpProblem(
+        name="feasibility",
+        model=Pendulum(),
+        params=KneeParameters(),
+        objective=MaximizeFinalOutput("phi"),
+        final_time=2.0,
+        x0=(2.8, 0.0),
+    )
+    opts = CollocationOptions(n_intervals=N, scheme=scheme, degree=degree, print_level=0, tol=1e-12)
+    sol = solve(prob, opts, "linear")
+    exact = solve_ivp(lambda t, y: [y[1], -math.sin(y[0] - 2.0)], (0, 2.0), [2.8, 0.0], rtol=1e-13, atol=1e-13)
+    return abs(sol.states["phi"][-1] - exact.y[0, -1])
+
+
+@pytest.mark.parametrize(
+    ("scheme", "degree", "meshes"),
+    [
+        ("trapezoidal", 3, (8, 16, 32)),
+        ("hermite-simpson", 3, (4, 8, 16)),
+        ("lgr", 2, (4, 8, 16)),
+        ("lgr", 3, (2, 4, 8)),
+    ],
+)
+def test_measured_order_matches_declared(scheme, degree, meshes):
+    errors = [_pendulum_error(scheme, N, degree) for N in meshes]
+    orders = [math.log2(errors[i] / errors[i + 1]) for i in range(len(errors) - 1)]
+    declared = CollocationOptions(scheme=scheme, degree=degree).order
+    assert errors[-1] < errors[0]
+    assert orders[-1] == pytest.approx(declared, abs=0.5), f"errors {errors}, orders {orders}"
