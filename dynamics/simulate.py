@@ -44,7 +44,11 @@ class SimulationFailed(RuntimeError):
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
-    """A simulated trajectory: ``t`` (the integrator's accepted steps), states and outputs by name."""
+    """A simulated trajectory: ``t`` (the integrator's accepted steps), states and outputs by name.
+
+    At an input breakpoint the sample is the end of the segment before it (the left limit), so ``n`` there
+    is the earlier segment's value, while ``control(t)`` gives the value of the segment that starts there.
+    """
 
     model: KneeModel
     params: KneeParameters
@@ -193,6 +197,10 @@ def simulate(
     pv = np.array(p.vector())
     atol = atol_scale * np.array([STATE_SCALE[s] for s in model.state_names])
 
+    dx0 = np.asarray(f(x, as_control(control)(t0), pv)).ravel()
+    if not np.all(np.isfinite(dx0)):
+        raise SimulationFailed(f"{model.name}: the state derivative at the initial state is not finite: x0 = {x}")
+
     ts: list[np.ndarray] = []
     ys: list[np.ndarray] = []
     ns: list[np.ndarray] = []
@@ -205,14 +213,20 @@ def simulate(
         nfun = control.on_segment(ta, tb)
 
         def rhs(t: float, y: np.ndarray, nfun: Callable[[float], float] = nfun) -> np.ndarray:
-            return np.asarray(f(y, nfun(t), pv)).ravel()
+            dy = np.asarray(f(y, nfun(t), pv)).ravel()
+            if not np.all(np.isfinite(dy)):
+                raise ValueError(f"non-finite state derivative at t = {t:.6g} s (state {y})")
+            return dy
 
         def rjac(t: float, y: np.ndarray, nfun: Callable[[float], float] = nfun) -> np.ndarray:
             return np.asarray(jac(y, nfun(t), pv))
 
-        res = solve_ivp(
-            rhs, (ta, tb), x, method=method, jac=rjac, rtol=rtol, atol=atol, dense_output=True, max_step=max_step
-        )
+        try:
+            res = solve_ivp(
+                rhs, (ta, tb), x, method=method, jac=rjac, rtol=rtol, atol=atol, dense_output=True, max_step=max_step
+            )
+        except (ValueError, ArithmeticError) as exc:  # scipy raises these on inf/NaN states or degenerate spans
+            raise SimulationFailed(f"{model.name}: {method} failed on [{ta:.6g}, {tb:.6g}] s: {exc}") from exc
         nfev += res.nfev
         njev += res.njev
         nlu += res.nlu

@@ -131,8 +131,8 @@ def _solve_min_time(args: argparse.Namespace) -> int:
 
 def _solve_max_force(args: argparse.Namespace) -> int:
     params = parse_sets(args.set)
-    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0.005):
-        raise CliError(f"--t-final must be a duration > 0.005 s, got {args.t_final:g}")
+    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0.001):
+        raise CliError(f"--t-final must be a duration > 0.001 s, got {args.t_final:g}")
     try:
         problem = max_tendon_force(args.model, params, variant=args.variant, t_final=args.t_final)
     except (ValueError, KeyError) as exc:

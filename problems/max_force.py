@@ -25,7 +25,7 @@ def max_tendon_force(
 ) -> OcpProblem:
     """The maximum-tendon-force problem; ``variant`` says what is maximised:
 
-    * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.005, t_final or 1] s`` (minus the tie-break above),
+    * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.001, t_final or 1] s`` (minus the tie-break above),
       subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak.
     * ``extension``: the same with ``φ̇ ≤ 0`` throughout — the leg only ever extends (the literal reading of
       "the most force in the tendon during extension").
@@ -35,8 +35,8 @@ def max_tendon_force(
         raise ValueError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
     m = get_model(model)
     p = params or KneeParameters()
-    if t_final is not None and not t_final > 0.005:
-        raise ValueError(f"t_final must be > 0.005 s, got {t_final:g}")
+    if t_final is not None and not t_final > 0.001:
+        raise ValueError(f"t_final must be > 0.001 s, got {t_final:g}")
     if variant == "impulse":
         return OcpProblem(
             name="max-force-impulse",
@@ -53,7 +53,7 @@ def max_tendon_force(
         model=m,
         params=p,
         objective=MaximizeFinalOutput("Ft", time_weight=TIE_WEIGHT),
-        final_time=FreeTime(0.005, upper, min(0.1, upper)),
+        final_time=FreeTime(0.001, upper, min(0.1, upper)),
         bounds=bounds,
         description=(
             "maximise the tendon force Ft(t_f) at a free t_f"
