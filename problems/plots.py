@@ -1,0 +1,107 @@
+"""Plots of simulated trajectories (functions over results; nothing here simulates or solves).
+
+Figures are built with matplotlib's object-oriented ``Figure`` (rendered by the Agg canvas, no pyplot state and no
+GUI backend) and saved through :func:`save_figure`, which renders into memory and writes the file atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from dynamics import OUTPUT_UNITS, STATE_UNITS, Trajectory
+from ocp.atomic import write_atomic
+
+Curves = Sequence[tuple[str, Trajectory]]
+"""Labelled trajectories drawn over each other."""
+
+_STYLES = ("-", "--", ":", "-.")
+_SYMBOLS = {"phi": "φ", "phi_dot": "φ̇", "lm_dot": "l̇m", "phi_ddot": "φ̈"}
+
+
+def label(name: str) -> str:
+    """Axis label with unit, e.g. ``"φ̇ [rad/s]"``."""
+    unit = STATE_UNITS.get(name, OUTPUT_UNITS.get(name, "-"))
+    return f"{_SYMBOLS.get(name, name)} [{unit}]"
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 110) -> Path:
+    """Render ``fig`` as PNG into memory, then write it atomically (never a half-written file)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return write_atomic(path, lambda h: h.write(buf.getvalue()))
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes: ``what`` is ``"phase"`` (φ̇ over φ) or a state/output name over time, up to ``t_max`` seconds."""
+
+    title: str
+    curves: Curves
+    what: str = "phase"
+    t_max: float | None = None
+
+
+def draw(ax: Axes, panel: Panel) -> None:
+    """Draw one panel's curves onto ``ax``."""
+    for k, (name, traj) in enumerate(panel.curves):
+        style = _STYLES[k % len(_STYLES)]
+        if panel.what == "phase":
+            ax.plot(traj["phi"], traj["phi_dot"], style, lw=1.3, label=name)
+        else:
+            mask = slice(None) if panel.t_max is None else traj.t <= panel.t_max
+            ax.plot(traj.t[mask], traj[panel.what][mask], style, lw=1.3, label=name)
+    ax.set_xlabel(label("phi") if panel.what == "phase" else "t [s]")
+    ax.set_ylabel(label("phi_dot") if panel.what == "phase" else label(panel.what))
+    ax.set_title(panel.title, fontsize=9)
+    ax.grid(alpha=0.3)
+    if len(panel.curves) > 1:
+        ax.legend(fontsize=7)
+
+
+def plot_panels(panels: Sequence[Panel], path: str | os.PathLike[str], title: str = "", columns: int = 2) -> Path:
+    """A grid of panels, ``columns`` wide."""
+    rows = -(-len(panels) // columns)
+    cols = min(columns, len(panels))
+    fig = Figure(figsize=(5.0 * cols, 3.6 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, panel in zip(axes, panels, strict=False):
+        draw(ax, panel)
+    for ax in axes[len(panels) :]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_trajectory(
+    traj: Trajectory,
+    path: str | os.PathLike[str],
+    names: Sequence[str] | None = None,
+    title: str = "",
+    t_max: float | None = None,
+) -> Path:
+    """Each state (default; plus ``Ft`` when it is an output) over time up to ``t_max``, one panel each."""
+    if names is None:
+        names = [*traj.model.state_names] + ([] if "Ft" in traj.states else ["Ft"])
+    curves = [(traj.model.name, traj)]
+    panels = [Panel(label(name), curves, name, t_max) for name in names]
+    return plot_panels(panels, path, title or f"{traj.model.label}, {type(traj.control).__name__}")
+
+
+def plot_phase_portraits(curves: Curves, path: str | os.PathLike[str], title: str = "") -> Path:
+    """Phase portraits ``φ̇`` over ``φ`` of several trajectories in one panel (thesis Figure 7.2 style)."""
+    return plot_panels([Panel(title, curves, "phase")], path, columns=1)
+
+
+def plot_time_series(
+    curves: Curves, name: str, path: str | os.PathLike[str], title: str = "", t_max: float | None = None
+) -> Path:
+    """One state or output of several trajectories over time (thesis Figure 7.3 style for ``Ft``)."""
+    return plot_panels([Panel(title, curves, name, t_max)], path, columns=1)

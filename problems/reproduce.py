@@ -1,0 +1,239 @@
+"""Reproduce the thesis' Chapter VII: simulate every run, print Tables 7.1–7.3 side by side, draw the figures.
+
+``reproduce(out_dir)`` prints, per run, the thesis value, ours and the difference (relative for Max V and Max Ft,
+in mrad for the extension, in ms for the times), the wall time, and one line per reconstructed Table 7.4 run
+(25, 26, 28–31). The spec's bar is 1 % on Max V and Max Ft and 2 mrad on the extension for every run but run 4; the
+times are not a target (``ode45`` output samples of flat maxima, up to about 10 ms off). Figures (PNG) go to
+``out_dir``: 7.2 phase portraits, 7.3 tendon forces of the passive runs, 7.4–7.6 run 8's states, 7.12 series
+modulation (runs 8, 22, 24), 7.16 slack tendon (run 29 complete vs run 28 simplified complete) and 7.17–7.18
+(complete vs simplified complete, active).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+from dynamics import Trajectory, jacobian_function, ode_function, outputs_function
+
+from .cli_common import write_json
+from .plots import Panel, plot_panels, plot_trajectory
+from .thesis_runs import RUNS, Row, ThesisRun, compare, measure, run_thesis
+
+DEFAULT_OUT = Path("out/reproduce")
+
+FIGURES = (
+    "fig7_2_phase_portraits.png",
+    "fig7_3_tendon_force.png",
+    "fig7_4_run8_states.png",
+    "fig7_12_modulation.png",
+    "fig7_16_slack_tendon.png",
+    "fig7_17_18_simplified_complete.png",
+)
+"""Files :func:`reproduce` writes into ``out_dir`` (besides ``comparison.json``)."""
+
+
+def _warm_up(runs: list[ThesisRun]) -> None:
+    """Build each model's CasADi functions once, so per-run wall times measure integration only."""
+    for model in {r.model for r in runs}:
+        ode_function(model)
+        jacobian_function(model)
+        outputs_function(model)
+
+
+def _row_dict(row: Row) -> dict[str, Any]:
+    return {
+        "quantity": row.quantity,
+        "thesis": row.thesis,
+        "ours": row.ours,
+        "diff": row.diff,
+        "kind": row.kind,
+        "tolerance": row.tolerance,
+        "passes": row.passes,
+    }
+
+
+def _cell(row: Row) -> str:
+    """``thesis  ours  diff`` with the difference in %, mrad or ms."""
+    if row.kind == "rel":
+        diff = f"{100 * row.diff:+6.2f} %"
+    elif row.quantity == "extension":
+        diff = f"{1000 * row.diff:+5.2f} mrad"
+    else:
+        diff = f"{1000 * row.diff:+6.1f} ms"
+    return f"{row.thesis:>8.4g} {row.ours:>8.4g} {diff:>10}"
+
+
+_HEADERS = {
+    "max_speed": "Max V [rad/s]",
+    "t_max_speed": "at [s]",
+    "max_Ft": "Max Ft [N]",
+    "t_max_Ft": "at [s]",
+    "extension": "extension [rad]",
+    "t_extension": "at [s]",
+}
+
+
+def _print_table(title: str, results: list[dict[str, Any]], out: TextIO) -> None:
+    if not results:
+        return
+    quantities = [r["quantity"] for r in results[0]["rows"]]
+    print(f"\n{title}   (each column: thesis, ours, difference)", file=out)
+    head = "run model               " + " ".join(f"{_HEADERS[q]:^28}" for q in quantities) + "   wall [s]"
+    print(head, file=out)
+    for res in results:
+        cells = " ".join(f"{_cell(row):>28}" for row in res["row_objects"])
+        verdict = "" if res["target"] else f"   {res['note'].split(':')[0]}"
+        bad = [r.quantity for r in res["row_objects"] if r.passes is False]
+        if bad:
+            verdict += f"   OUTSIDE THE BAR: {', '.join(bad)}"
+        print(f"{res['run']:>3} {res['model']:<20}{cells} {res['wall_time_s']:>9.2f}{verdict}", file=out)
+
+
+def _print_reconstructed(results: list[dict[str, Any]], by_number: dict[int, dict[str, Any]], out: TextIO) -> None:
+    title = "Table 7.4 (simplified complete): numbers lost in the OCR, settings reconstructed from Section 7.4"
+    print(f"\n{title}", file=out)
+    for res in results:
+        line = (
+            f"{res['run']:>3} {res['model']:<20} {res['setting']:<80} final φ {res['final_angle']:.4f} rad "
+            f"(π/2 {res['final_angle'] - math.pi / 2:+.4f}), min φ {res['extension']:.4f}, "
+            f"Max V {res['max_speed']:.3f}, Max Ft {res['max_Ft']:.1f} N, {res['wall_time_s']:.2f} s"
+        )
+        other = by_number.get(res["compare_with"] or -1)
+        if other is not None and res["initial"] == "active":
+            line += (
+                f"; vs run {other['run']}: extension {1000 * (res['extension'] - other['extension']):+.2f} mrad, "
+                f"Max Ft {100 * (res['max_Ft'] / other['max_Ft'] - 1):+.2f} %"
+            )
+        print(line, file=out)
+
+
+def _label(run: ThesisRun) -> str:
+    return f"{run.number} ({run.model_name.replace('_', ' ')})"
+
+
+def _figures(trajs: dict[int, Trajectory], out_dir: Path) -> list[Path]:
+    """The thesis' Figures 7.2, 7.3, 7.4–7.6, 7.12, 7.16, 7.17–7.18 from the simulated runs."""
+
+    def curves(*numbers: int) -> list[tuple[str, Trajectory]]:
+        return [(_label(RUNS[n]), trajs[n]) for n in numbers if n in trajs]
+
+    groups = [("(a)", (1, 2, 3)), ("(b)", (4, 2, 5)), ("(c)", (7, 2, 5)), ("(d)", (1, 6, 3))]
+    paths = [
+        plot_panels(
+            [Panel(f"{tag} runs {', '.join(map(str, g))}", curves(*g), "phase") for tag, g in groups],
+            out_dir / FIGURES[0],
+            "Figure 7.2: phase portraits of the passive runs",
+        ),
+        plot_panels(
+            [Panel(f"{tag} runs {', '.join(map(str, g))}", curves(*g), "Ft", 1.0) for tag, g in groups],
+            out_dir / FIGURES[1],
+            "Figure 7.3: tendon force of the passive runs",
+        ),
+        plot_trajectory(
+            trajs[8], out_dir / FIGURES[2], title="Figures 7.4-7.6: run 8, complete model, burst 0-0.2 s", t_max=1.0
+        ),
+        plot_panels(
+            [
+                Panel("(a) runs 8, 22 (ρ = 1), 24 (ρ = 0.2)", curves(8, 22, 24), "phase"),
+                Panel("(b) tendon force", curves(8, 22, 24), "Ft", 0.25),
+            ],
+            out_dir / FIGURES[3],
+            "Figure 7.12: complete model, series elasticity modulated by activation",
+        ),
+        plot_panels(
+            [
+                Panel("(a) phase portrait", curves(29, 28), "phase"),
+                Panel("(b) tendon force", curves(29, 28), "Ft", 1.5),
+                Panel("(c) tendon length", curves(29, 28), "lt", 3.0),
+                Panel("(d) muscle length", curves(29, 28), "lm", 3.0),
+            ],
+            out_dir / FIGURES[4],
+            "Figures 7.15-7.16: passive with slack tendon (lm0 = 0.0959): complete (29) vs simplified complete (28)",
+        ),
+        plot_panels(
+            [
+                Panel("runs 8, 26", curves(8, 26), "phase"),
+                Panel("runs 8, 26", curves(8, 26), "Ft", 0.25),
+                Panel("runs 22, 30 (ρ = 1)", curves(22, 30), "phase"),
+                Panel("runs 22, 30 (ρ = 1)", curves(22, 30), "Ft", 0.25),
+                Panel("runs 24, 31 (ρ = 0.2)", curves(24, 31), "phase"),
+                Panel("runs 24, 31 (ρ = 0.2)", curves(24, 31), "Ft", 0.25),
+            ],
+            out_dir / FIGURES[5],
+            "Figures 7.17-7.18: complete vs simplified complete, active",
+        ),
+    ]
+    return paths
+
+
+def reproduce(
+    out_dir: str | os.PathLike[str] = DEFAULT_OUT, stream: TextIO | None = None, figures: bool = True
+) -> list[dict[str, Any]]:
+    """Simulate every run in :data:`~problems.thesis_runs.RUNS`, print the comparison, write figures and JSON.
+
+    Returns one dict per run: ``run``, ``model``, ``table``, ``target``, ``note``, ``wall_time_s``, the measured
+    ``max_speed``, ``max_Ft``, ``extension``, ``final_angle`` and ``rows`` (thesis, ours, diff, tolerance,
+    passes per quantity; empty for runs 25–31).
+    """
+    out = stream if stream is not None else sys.stdout
+    out_path = Path(out_dir)
+    runs = list(RUNS.values())
+    _warm_up(runs)
+    results: list[dict[str, Any]] = []
+    trajs: dict[int, Trajectory] = {}
+    started = time.perf_counter()
+    for run in runs:
+        t0 = time.perf_counter()
+        _, traj = run_thesis(run.number)
+        wall = time.perf_counter() - t0
+        trajs[run.number] = traj
+        rows = compare(run, traj)
+        m = measure(traj)
+        changes = ", ".join(f"{k}={v:g}" for k, v in run.changes.items())
+        results.append(
+            {
+                "run": run.number,
+                "model": run.model_name,
+                "table": run.table,
+                "target": run.target,
+                "note": run.note,
+                "initial": run.initial,
+                "setting": f"{run.input_label} {run.initial_label}, {changes}",
+                "method": run.method or "LSODA",
+                "compare_with": run.compare_with,
+                "wall_time_s": wall,
+                "n_steps": traj.n_steps,
+                **{k: m[k] for k in ("max_speed", "max_Ft", "extension", "final_angle")},
+                "rows": [_row_dict(r) for r in rows],
+                "row_objects": rows,
+            }
+        )
+    total = time.perf_counter() - started
+    by_number = {r["run"]: r for r in results}
+    for table, title in (
+        ("7.1", "Table 7.1: passive runs"),
+        ("7.2", "Table 7.2: active runs (burst 0-0.2 s)"),
+        ("7.3", "Table 7.3: series modulation"),
+    ):
+        _print_table(title, [r for r in results if r["table"] == table], out)
+    _print_reconstructed([r for r in results if r["table"] == "7.4"], by_number, out)
+
+    targets = [r for r in results if r["rows"] and r["target"]]
+    inside = [r for r in targets if all(row["passes"] is not False for row in r["rows"])]
+    print(
+        f"\n{len(inside)} of {len(targets)} target runs within the bar (1 % Max V and Max Ft, 2 mrad extension); "
+        f"run 4 is not a target (erratic, see spec). Simulated {len(results)} runs in {total:.1f} s.",
+        file=out,
+    )
+    for r in results:
+        del r["row_objects"]
+    write_json(out_path / "comparison.json", {"runs": results})
+    if figures:
+        for path in _figures(trajs, out_path):
+            print(f"wrote {path}", file=out)
+    return results
