@@ -23,7 +23,14 @@ class CollocationOptions:
     n_intervals: int = 50
     scheme: str = "lgr"
     degree: int = 3
-    hessian: str = "exact"
+    hessian: str = "limited-memory"
+    """``limited-memory`` (L-BFGS, the default by measurement) or ``exact`` (CasADi's exact Hessian).
+
+    Measured on minimum-time extension (N = 50/100/200): L-BFGS reached the lowest T on every mesh of the
+    minimal and complete models in 34–226 iterations (0.06–3.2 s); the exact Hessian needed 33–1309 iterations
+    (up to 27 s at N = 200) and landed in worse local optima in about a third of the settings tried (minimal
+    T = 0.2573–0.2580 s against 0.2562 s): its Hessian is strongly indefinite along the bang-bang arcs and
+    IPOPT's inertia correction then takes tiny steps."""
     tol: float = 1e-8
     max_iter: int = 3000
     print_level: int = 5

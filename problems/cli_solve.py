@@ -36,7 +36,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nodes", type=_positive_int, default=DEFAULT_NODES, help="mesh intervals N")
     p.add_argument("--scheme", default="lgr", choices=SCHEMES)
     p.add_argument("--degree", type=int, default=3, help="LGR degree (1-9)")
-    p.add_argument("--hessian", default="exact", choices=("exact", "limited-memory"))
+    p.add_argument("--hessian", default="limited-memory", choices=("exact", "limited-memory"))
     p.add_argument("--grading", type=float, default=None, help="first/last interval length ratio (default per problem)")
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--tol", type=float, default=1e-8)
