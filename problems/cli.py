@@ -1,0 +1,77 @@
+"""The ``kneeocp`` console script: argparse with one subcommand module per task.
+
+A subcommand module (or any object) has ``register(subparsers)``, which adds its parsers and sets
+``handler=fn`` with ``fn(args) -> int`` as their default. To add commands, append the module to :data:`COMMANDS`.
+Bad input — a :class:`~problems.cli_common.CliError`, an argparse error, or a ``ValueError``/``KeyError`` from the
+library — is printed as one line ``kneeocp: error: ...`` on stderr with exit status 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn, Protocol
+
+from dynamics import SimulationFailed
+
+from . import cli_simulate, cli_solve
+from .cli_common import CliError
+
+PROG = "kneeocp"
+
+
+class Command(Protocol):
+    """What :data:`COMMANDS` holds: something that adds its subparsers."""
+
+    def register(self, subparsers: Any) -> None: ...
+
+
+COMMANDS: list[Command] = [cli_simulate, cli_solve]
+"""Subcommand modules in help order: simulate, reproduce (cli_simulate); solve, replay (cli_solve)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one-line :class:`CliError` instead of usage text and ``exit(2)``."""
+
+    def error(self, message: str) -> NoReturn:
+        where = self.prog.removeprefix(PROG).strip()
+        raise CliError(f"{where}: {message}" if where else message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``kneeocp`` parser with every command of :data:`COMMANDS` registered."""
+    parser = _Parser(prog=PROG, description="Optimal control of Hill-based knee muscle models.")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for command in COMMANDS:
+        command.register(subparsers)
+    return parser
+
+
+def _fail(message: str, status: int) -> int:
+    print(f"{PROG}: {' '.join(message.split())}", file=sys.stderr)
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``kneeocp`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return int(args.handler(args))
+    except CliError as exc:
+        return _fail(f"error: {exc.message}", 2)
+    except (ValueError, KeyError) as exc:
+        return _fail(f"error: {exc.args[0] if exc.args else type(exc).__name__}", 2)
+    except SimulationFailed as exc:
+        return _fail(f"simulation failed: {exc}", 1)
+    except OSError as exc:
+        return _fail(f"error: {exc.filename or ''}: {exc.strerror or exc}", 1)
+    except SystemExit as exc:  # --help prints and exits 0
+        return exc.code if isinstance(exc.code, int) else 0
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

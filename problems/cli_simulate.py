@@ -1,0 +1,162 @@
+"""``kneeocp simulate`` (one forward simulation) and ``kneeocp reproduce`` (the thesis' Chapter VII)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+import numpy as np
+
+from dynamics import Burst, Control, KneeModel, KneeParameters, Passive, Trajectory, simulate
+
+from .cli_common import CliError, apply_initial, parse_initial, parse_model, parse_sets, write_csv, write_json
+from .plots import plot_trajectory
+from .reproduce import DEFAULT_OUT, reproduce
+from .thesis_runs import ThesisRun, compare, get_run
+
+MODEL_METAVAR = "{complete,simplified-complete,reduced,minimal}"
+METHODS = ("LSODA", "BDF", "Radau")
+DEFAULT_BURST = (0.0, 0.2)
+DEFAULT_T_FINAL = 3.0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``simulate`` and ``reproduce`` to the ``kneeocp`` parser."""
+    sp = subparsers.add_parser(
+        "simulate",
+        help="simulate one model under a neural burst or passively",
+        description=(
+            "Simulate a knee model. Without --run: a burst n = 1 on [0, 0.2] s from rest hanging. --burst starts "
+            "from rest hanging (phi = pi/2), --passive from full extension (phi = 0, lm = l0 - lts); --initial "
+            "then overrides single states."
+        ),
+    )
+    sp.add_argument("--model", metavar=MODEL_METAVAR, help="model (default: the run's with --run)")
+    sp.add_argument("--run", type=int, metavar="N", help="set up thesis Chapter VII run N (1-24, 25, 26, 28-31)")
+    how = sp.add_mutually_exclusive_group()
+    how.add_argument("--burst", nargs=2, type=float, metavar=("T1", "T2"), help="n = 1 on [T1, T2] s, from rest")
+    how.add_argument("--passive", action="store_true", help="no neural input, from full extension")
+    sp.add_argument("--t-final", type=float, metavar="S", help=f"duration [s] (default {DEFAULT_T_FINAL:g})")
+    sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
+    sp.add_argument("--initial", action="append", default=[], metavar="STATE=VALUE", help="initial state override")
+    sp.add_argument("--method", choices=METHODS, help="integrator (default LSODA, or the run's)")
+    sp.add_argument("--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON")
+    sp.add_argument("--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]')")
+    sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time")
+    sp.set_defaults(handler=run_simulate)
+
+    rp = subparsers.add_parser("reproduce", help="simulate the thesis' Chapter VII runs and compare with its tables")
+    rp.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR", help=f"figures and JSON (default {DEFAULT_OUT})")
+    rp.add_argument("--no-figures", action="store_true", help="print the tables only")
+    rp.set_defaults(handler=run_reproduce)
+
+
+def _model_and_run(args: argparse.Namespace) -> tuple[KneeModel, ThesisRun | None]:
+    run = None
+    if args.run is not None:
+        try:
+            run = get_run(args.run)
+        except KeyError as exc:
+            raise CliError(f"--run: {exc.args[0]}") from None
+    if args.model is None:
+        if run is None:
+            raise CliError("simulate: give --model or --run")
+        return run.model, run
+    model = parse_model(args.model)
+    if run is not None and model != run.model:
+        raise CliError(
+            f"--model {args.model} differs from run {run.number}'s model {run.model_name.replace('_', '-')}; "
+            "leave --model out"
+        )
+    return model, run
+
+
+def _input_and_state(
+    args: argparse.Namespace, model: KneeModel, run: ThesisRun | None, p: KneeParameters
+) -> tuple[Control, np.ndarray, str]:
+    """Neural input, initial state and a description, from --burst/--passive or the run (default: burst)."""
+    if args.burst is not None or (run is None and not args.passive):
+        t1, t2 = DEFAULT_BURST if args.burst is None else args.burst
+        if not (math.isfinite(t1) and math.isfinite(t2)):
+            raise CliError(f"--burst: T1 and T2 must be finite, got {t1:g} {t2:g}")
+        if t1 < 0.0:
+            raise CliError(f"--burst: T1 must be >= 0 s, got {t1:g}")
+        if t2 < t1:
+            raise CliError(f"--burst: T2 = {t2:g} s is before T1 = {t1:g} s")
+        return Burst(t1, t2), model.rest_state(p), f"burst {t1:g}-{t2:g} s from rest hanging"
+    if args.passive:
+        return Passive(), model.passive_state(p), "passive from full extension, lm0 = l0 - lts"
+    assert run is not None
+    return run.control, run.x0(p), f"{run.input_label} {run.initial_label}"
+
+
+def _t_final(args: argparse.Namespace, run: ThesisRun | None) -> float:
+    if args.t_final is None:
+        return run.duration if run is not None else DEFAULT_T_FINAL
+    if not (math.isfinite(args.t_final) and args.t_final > 0.0):
+        raise CliError(f"--t-final must be a finite duration > 0 s, got {args.t_final:g}")
+    return float(args.t_final)
+
+
+def _print_summary(traj: Trajectory, summary: dict[str, Any], how: str, method: str) -> None:
+    changes = ", ".join(f"{k}={v:g}" for k, v in traj.params.changes().items()) or "thesis defaults"
+    print(
+        f"{traj.model.label}, {how}, {traj.t[-1]:g} s ({changes})\n"
+        f"  {method}: {traj.n_steps} steps, {traj.nfev} evaluations, {traj.wall_time_s:.2f} s, {traj.message}\n"
+        f"  peak angular speed {summary['peak_angular_speed']:.4f} rad/s at {summary['t_peak_angular_speed']:.4f} s\n"
+        f"  peak tendon force  {summary['peak_tendon_force']:.2f} N at {summary['t_peak_tendon_force']:.4f} s\n"
+        f"  angle: min {summary['min_angle']:.4f} rad at {summary['t_min_angle']:.4f} s, "
+        f"max {summary['max_angle']:.4f} rad at {summary['t_max_angle']:.4f} s, final {summary['final_angle']:.4f} rad"
+    )
+
+
+def _print_comparison(run: ThesisRun, traj: Trajectory) -> None:
+    rows = compare(run, traj)
+    if not rows:
+        return
+    print(f"  thesis Table {run.table}, run {run.number}{'' if run.target else ' (' + run.note + ')'}:")
+    for r in rows:
+        diff = (
+            f"{100 * r.diff:+.2f} %"
+            if r.kind == "rel"
+            else f"{1000 * r.diff:+.2f} m{'rad' if r.quantity == 'extension' else 's'}"
+        )
+        verdict = "" if r.passes is None else ("  within the bar" if r.passes else "  OUTSIDE THE BAR")
+        print(f"    {r.quantity:<12} thesis {r.thesis:<8g} ours {r.ours:<10.5g} {diff}{verdict}")
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """Handler of ``kneeocp simulate``."""
+    model, run = _model_and_run(args)
+    p = parse_sets(args.set, run.params if run is not None else None)
+    try:
+        model.check_parameters(p)
+    except ValueError as exc:
+        raise CliError(f"--set: {exc}") from None
+    control, x0, how = _input_and_state(args, model, run, p)
+    t_final = _t_final(args, run)
+    x0 = apply_initial(model, x0, parse_initial(model, args.initial))
+    method = args.method or (run.method if run is not None else None) or "LSODA"
+    traj = simulate(model, p, control, t_final, x0, method=method)
+    summary = traj.summary()
+    if run is not None:
+        print(run.describe())
+    _print_summary(traj, summary, how, method)
+    overridden = args.set or args.initial or args.burst or args.passive
+    if run is not None and not overridden and t_final == run.duration:
+        _print_comparison(run, traj)
+    if args.json:
+        print(f"  wrote {write_json(args.json, summary)}")
+    if args.csv:
+        print(f"  wrote {write_csv(args.csv, traj.columns())}")
+    if args.plot:
+        print(f"  wrote {plot_trajectory(traj, args.plot)}")
+    return 0
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    """Handler of ``kneeocp reproduce``: 0 if every target run is within the bar, else 1."""
+    results = reproduce(args.out, figures=not args.no_figures)
+    bad = [r["run"] for r in results if r["target"] and any(row["passes"] is False for row in r["rows"])]
+    return 1 if bad else 0
