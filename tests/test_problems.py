@@ -1,0 +1,101 @@
+"""The user-facing problems on every model: convergence, constraints at every collocation point, replay bounds.
+
+Bounds below were measured at the default mesh (LGR degree 3, N = 100, L-BFGS) and are set at about 2-5x the
+measured value; the measured value is written beside each.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dynamics import Burst, KneeParameters, get_model, simulate
+from ocp import CollocationOptions, replay, solve
+from problems.max_force import guess_controls, max_tendon_force
+from problems.min_time import min_time_extension
+
+OPTIONS = CollocationOptions(n_intervals=100, print_level=0)
+
+# model -> (replay |phi(T)| bound [rad], measured; T range [s])
+MIN_TIME = {
+    "minimal": (1e-4, "4.1e-6", (0.2555, 0.2565)),  # other tools on the same smoothed model: T = 0.25593 s
+    "simplified_complete": (1e-4, "1.4e-5", (0.265, 0.275)),
+    "reduced": (1e-3, "2.2e-4", (0.245, 0.26)),
+    "complete": (2e-3, "5.3e-4", (0.265, 0.275)),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(MIN_TIME))
+def min_time_solution(request):
+    sol = solve(min_time_extension(request.param), OPTIONS)
+    return request.param, sol, replay(sol)
+
+
+def test_min_time_converges_within_constraints(min_time_solution):
+    model, sol, _ = min_time_solution
+    assert sol.status == "Solve_Succeeded"
+    assert sol.max_constraint_violation < 1e-6
+    phi = sol.x_points[sol.model.index("phi")]
+    assert phi.min() >= -1e-6, "phi >= 0 at every collocation point"
+    assert sol.n.min() >= 0.0 and sol.n.max() <= 1.0
+    lo, hi = MIN_TIME[model][2]
+    assert lo < sol.t_final < hi
+    assert abs(sol.states["phi"][-1]) < 1e-8 and abs(sol.states["phi_dot"][-1]) < 1e-6
+
+
+def test_min_time_replay_lands(min_time_solution):
+    model, sol, rep = min_time_solution
+    bound = MIN_TIME[model][0]
+    assert rep.success
+    assert abs(rep.final_angle_error) < bound
+    assert rep.min_phi > -bound, "the replay does not hyperextend beyond the bound"
+    assert rep.max_abs_error["phi"] < 10 * bound
+
+
+def test_min_time_control_is_bang_bang(min_time_solution):
+    # full activation first, then off to brake: the first 80 % of the intervals are on, the last 3 off
+    _, sol, _ = min_time_solution
+    assert np.mean(sol.n[:80]) > 0.97
+    assert np.all(sol.n[-3:] < 0.05)
+
+
+def test_unreachable_target_is_a_clear_error():
+    weak = KneeParameters(Fmax=100.0)
+    with pytest.raises(ValueError, match="unreachable target"):
+        solve(min_time_extension("minimal", weak), OPTIONS)
+
+
+def _burst_reference(model: str, horizon: float = 0.3):
+    problem = max_tendon_force(model)
+    traj = simulate(get_model(model), KneeParameters(), Burst(0.0, 0.2), horizon, smoothing=problem.smoothing)
+    return traj.extremum("Ft")[0], float(np.trapezoid(traj["Ft"], traj.t))
+
+
+@pytest.mark.parametrize("model", ["minimal", "simplified_complete", "reduced", "complete"])
+def test_max_force_extension_at_least_the_burst(model):
+    # the burst is feasible and only extends until it stops, so its peak bounds the optimum from below
+    problem = max_tendon_force(model, variant="extension")
+    sol = solve(problem, CollocationOptions(n_intervals=60, print_level=0, mesh_grading=10.0))
+    burst_peak, _ = _burst_reference(model)
+    assert sol.objective >= burst_peak - 2.0 - 1e-3 * burst_peak  # tie-break term <= 1 N, mesh 0.1 %
+    assert sol.output("phi_dot", sol.dense_times()).max() < 1e-3
+    assert sol.min_phi > -1e-4
+
+
+def test_max_force_peak_uses_an_eccentric_contraction():
+    # minimal model: the best optimum lets the leg fall back and activates while the muscle lengthens
+    problem = max_tendon_force("minimal", variant="peak")
+    opts = CollocationOptions(n_intervals=60, print_level=0, mesh_grading=10.0)
+    sol = solve(problem, opts, guess_controls("peak")[1])
+    burst_peak, _ = _burst_reference("minimal")
+    assert sol.objective > burst_peak + 2000.0  # measured 5440 N vs 2189 N
+    assert sol.states["phi_dot"][-1] > 0.0, "at the peak the leg is flexing (muscle lengthening)"
+    assert replay(sol).trajectory.extremum("Ft")[0] > burst_peak + 2000.0
+
+
+def test_max_force_impulse_at_least_the_burst():
+    problem = max_tendon_force("minimal", variant="impulse")
+    sol = solve(problem, CollocationOptions(n_intervals=60, print_level=0))
+    _, burst_impulse = _burst_reference("minimal")
+    assert sol.objective >= burst_impulse  # measured 204.7 N*s vs 149.0 N*s
+    assert sol.t_final == pytest.approx(0.3)
