@@ -1,8 +1,8 @@
 """Direct collocation: coefficients and the transcription of an :class:`~ocp.problem.OcpProblem` into an NLP.
 
 Time is normalised, ``t = T·τ`` with ``τ ∈ [0, 1]`` split into ``N`` intervals of lengths ``h_k = T·φ_k``
-(equal, ``φ_k = 1/N``, unless the options grade the mesh). On interval ``k`` the neural input is one constant ``n_k ∈ [0, 1]`` and the
-state is a polynomial through the scheme's points:
+(equal, ``φ_k = 1/N``, unless the options grade the mesh). On interval ``k`` the neural input is one constant
+``n_k ∈ [0, 1]`` and the state is a polynomial through the scheme's points:
 
 * ``lgr``: Legendre–Gauss–Radau of degree ``d`` (points ``0, τ₁ … τ_d = 1``), collocation at ``τ₁ … τ_d``
   (Radau IIA, order ``2d − 1``);
@@ -11,15 +11,21 @@ state is a polynomial through the scheme's points:
 
 The end point of one interval is the start point of the next (one shared variable), so continuity needs no
 constraint. A free final time is posed sparsely: each interval carries its own copy ``T_k`` of the final time
-with the linking constraints ``T_k = T_{k−1}``, ``h_k = φ_k·T_k`` and ``T = Σ h_k``, instead of one ``T`` that couples every defect (a dense column
-in the Jacobian and a dense row and column in the Hessian, which made MUMPS' factorisation blow up at N = 200). The model's dynamics come only from :func:`dynamics.ode_function` (its smoothed form), the path
-outputs only from :func:`dynamics.outputs_function`. Variables are scaled by each state's typical magnitude
-and the defects by the same scales; they are laid out interval by interval (``n_k``, then the states of the
-interval's points) so that the KKT matrix is banded apart from the ``T`` column.
+with the linking constraints ``T_k = T_{k−1}``, ``h_k = φ_k·T_k`` and ``T = Σ h_k``, instead of one ``T`` that
+couples every defect (a dense column in the Jacobian and a dense row and column in the Hessian, which made
+MUMPS' factorisation blow up at N = 200: 229 s and 850 iterations, against 4.8 s and 341 with this form).
+
+The NLP is built in MX, vectorised: the dynamics are evaluated at all collocation points in one mapped call of
+:func:`dynamics.ode_function` (its smoothed form), path outputs in one mapped call of
+:func:`dynamics.outputs_function`, and the defects are sparse linear combinations of those (set-up 0.02–0.1 s;
+``CollocationOptions.expand`` then turns it into SX for faster iterations). Variables are scaled by each
+state's typical magnitude and the defects by the same scales; they are laid out interval by interval (``n_k``,
+``T_k``, then the states of the interval's points) so that the KKT matrix is banded.
 
 Every state, at every point of every interval, carries the bounds ``φ ≥ 0``, (where ``a`` is a state)
-``0 ≤ a ≤ 1`` and the model's own sign conditions (the reduced model's ``Ft ≥ 0``); ``lm``, where it is a state, is kept where the force–length curve is positive
-(``|lm/lmopt − 1| < 0.95·w``), the region where the model is meaningful.
+``0 ≤ a ≤ 1`` and the model's own sign conditions (the reduced model's ``Ft ≥ 0``); ``lm``, where it is a
+state, is kept where the force–length curve is positive (``|lm/lmopt − 1| < 0.95·w``), the region where the
+model is meaningful.
 """
 
 from __future__ import annotations
@@ -135,6 +141,50 @@ class Transcription:
         return point_times(self.options.mesh_fractions(), self.scheme.tau, T)
 
 
+def _sparse(a: np.ndarray) -> ca.DM:
+    """A numeric matrix as a sparse CasADi DM (only its nonzeros enter the expression graph)."""
+    cols, rows = np.nonzero(a.T)  # column-major, the order of CasADi's nonzeros
+    sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], rows.tolist(), cols.tolist())
+    return ca.DM(sp, a[rows, cols].tolist())
+
+
+def _defect_matrices(sch: Scheme, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Where the dynamics are evaluated and how defects combine states and derivatives.
+
+    Returns ``(cols, ks, A, B, def_k)``: evaluation ``e`` is at point ``cols[e]`` with interval ``ks[e]``'s input;
+    defect ``d`` (of interval ``def_k[d]``) is ``Σ_c X[:, c]·A[c, d] − h·Σ_e F[:, e]·B[e, d]``.
+    """
+    m = sch.m
+    n_points = N * m + 1
+    if sch.name == "lgr":
+        cols = (np.arange(N)[:, None] * m + np.arange(1, m + 1)[None, :]).ravel()
+        ks = np.repeat(np.arange(N), m)
+        A = np.zeros((n_points, N * m))
+        for k in range(N):
+            for j in range(1, m + 1):
+                A[k * m : k * m + m + 1, k * m + j - 1] = sch.derivative[:, j]
+        return cols, ks, A, np.eye(N * m), ks.copy()
+    # Hermite–Simpson and trapezoidal: evaluate at every point of the interval with its own input
+    cols = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
+    ks = np.repeat(np.arange(N), m + 1)
+    if sch.name == "hermite-simpson":
+        A = np.zeros((n_points, 2 * N))
+        B = np.zeros((3 * N, 2 * N))
+        for k in range(N):
+            c0 = 2 * k
+            A[[c0, c0 + 1, c0 + 2], 2 * k] = [-0.5, 1.0, -0.5]  # x_m − (x0 + x1)/2 − h/8·(f0 − f1)
+            B[[3 * k, 3 * k + 2], 2 * k] = [1.0 / 8.0, -1.0 / 8.0]
+            A[[c0, c0 + 2], 2 * k + 1] = [-1.0, 1.0]  # x1 − x0 − h/6·(f0 + 4 f_m + f1)
+            B[[3 * k, 3 * k + 1, 3 * k + 2], 2 * k + 1] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0]
+        return cols, ks, A, B, np.repeat(np.arange(N), 2)
+    A = np.zeros((n_points, N))
+    B = np.zeros((2 * N, N))
+    for k in range(N):
+        A[[k, k + 1], k] = [-1.0, 1.0]  # x1 − x0 − h/2·(f0 + f1)
+        B[[2 * k, 2 * k + 1], k] = [0.5, 0.5]
+    return cols, ks, A, B, np.arange(N)
+
+
 def point_times(fractions: np.ndarray, tau: np.ndarray, T: float) -> np.ndarray:
     """Times of all collocation points of a mesh with interval ``fractions`` of ``T``."""
     nodes = np.concatenate([[0.0], np.cumsum(fractions)])
@@ -180,7 +230,7 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
     n_points = N * m + 1
     free = problem.free_time
     n_w = ns * n_points + N + (N if free else 0)
-    w = ca.SX.sym("w", n_w)
+    w = ca.MX.sym("w", n_w)
     lbx, ubx = np.full(n_w, -np.inf), np.full(n_w, np.inf)
     state_index = np.zeros((ns, n_points), dtype=int)
     control_index = np.zeros(N, dtype=int)
@@ -197,9 +247,8 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
             state_index[:, k * m + j] = np.arange(pos, pos + ns)
             pos += ns
 
-    for col in range(n_points):
-        lbx[state_index[:, col]] = x_lo / scale
-        ubx[state_index[:, col]] = x_hi / scale
+    lbx[state_index] = (x_lo / scale)[:, None]
+    ubx[state_index] = (x_hi / scale)[:, None]
     lbx[state_index[:, 0]] = ubx[state_index[:, 0]] = x0 / scale
     lbx[control_index], ubx[control_index] = 0.0, 1.0
     for name, value in problem.terminal.items():
@@ -208,101 +257,103 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
             lbx[state_index[i, -1]] = ubx[state_index[i, -1]] = value / scale[i]
 
     frac = options.mesh_fractions()
-    g_link: list[ca.SX] = []
     if step_index is not None:
         ft = problem.final_time
         assert isinstance(ft, FreeTime)
         time_scale = ft.guess
-        # w[step_index[k]] = T_k/time_scale ≈ 1, so that h_k = φ_k·T_k
-        steps = [w[step_index[k]] * time_scale * float(frac[k]) for k in range(N)]
-        T = sum(steps)
+        # w[step_index[k]] = T_k/time_scale ≈ 1 (one copy of T per interval), h_k = φ_k·T_k
+        steps = w[step_index].T * ca.DM(time_scale * frac).T
         lbx[step_index], ubx[step_index] = ft.lower / time_scale, ft.upper / time_scale
-        g_link = [w[step_index[k]] - w[step_index[k - 1]] for k in range(1, N)]
+        g_link = w[step_index[1:]] - w[step_index[:-1]]
     else:
         time_scale = float(problem.final_time)
-        T = time_scale
-        steps = [T * float(frac[k]) for k in range(N)]
+        steps = ca.DM(time_scale * frac).T
+        g_link = ca.MX(0, 1)
+    T = ca.sum2(steps)
 
-    def X(col: int) -> ca.SX:
-        return w[state_index[:, col]] * scale
+    # all states as one (ns, n_points) matrix in physical units; the inputs as a row
+    Xall = ca.reshape(w[state_index.T.ravel()], ns, n_points) * ca.repmat(ca.DM(scale), 1, n_points)
+    U = w[control_index].T
+    S = ca.DM(scale)
 
+    def evaluate(fun: ca.Function, cols: np.ndarray, ks: np.ndarray) -> list[ca.MX]:
+        """``fun`` at the points ``cols`` with interval ``ks``' input, all in one mapped call."""
+        mapped = fun.map(int(cols.size), "serial")
+        res = mapped(Xall[:, cols.tolist()], U[:, ks.tolist()], ca.repmat(p, 1, int(cols.size)))
+        return list(res) if isinstance(res, tuple | list) else [res]
+
+    # dynamics: defects = (X·A − (F·B) ∘ h) / scale, one column per defect, interval by interval
+    cols, ks, A, B, def_k = _defect_matrices(sch, N)
+    F = evaluate(f, cols, ks)[0]
+    H = ca.repmat(steps[:, def_k.tolist()], ns, 1)
+    defects = (ca.mtimes(Xall, _sparse(A)) - ca.mtimes(F, _sparse(B)) * H) / ca.repmat(S, 1, int(def_k.size))
+    g_dyn = ca.vec(defects)
+
+    # path bounds on outputs at every point (interval k's input at its points; the start with n_0)
     path_names = [k for k in problem.bounds if k not in model.state_names]
-    g_dyn, g_path = [], []
-    path_lo, path_hi = [], []
-    quad_terms = []
-    obj_name = getattr(problem.objective, "name", None)
-    for k in range(N):
-        u = w[control_index[k]]
-        h = steps[k]
-        pts = [X(k * m + j) for j in range(m + 1)]
-        fx = [f(pts[j], u, p) for j in range(m + 1)]
-        if sch.name == "lgr":
-            for j in range(1, m + 1):
-                dx = sum(float(sch.derivative[r, j]) * pts[r] for r in range(m + 1))
-                g_dyn.append((dx - h * fx[j]) / scale)
-        elif sch.name == "hermite-simpson":
-            g_dyn.append((pts[1] - 0.5 * (pts[0] + pts[2]) - h / 8.0 * (fx[0] - fx[2])) / scale)
-            g_dyn.append((pts[2] - pts[0] - h / 6.0 * (fx[0] + 4.0 * fx[1] + fx[2])) / scale)
-        else:
-            g_dyn.append((pts[1] - pts[0] - h / 2.0 * (fx[0] + fx[1])) / scale)
-        need_outputs = path_names or (isinstance(problem.objective, MaximizeIntegral) and obj_name in out_names)
-        if need_outputs:
-            outs = [fo(pts[j], u, p) for j in range(m + 1)]
-            for j in range(0 if k == 0 else 1, m + 1):
-                for name in path_names:
-                    oscale = OUTPUT_SCALE[OUTPUT_UNITS[name]]
-                    g_path.append(outs[j][out_names.index(name)] / oscale)
-                    lo, hi = problem.bounds[name]
-                    path_lo.append(-np.inf if lo is None else lo / oscale)
-                    path_hi.append(np.inf if hi is None else hi / oscale)
-        if isinstance(problem.objective, MaximizeIntegral):
-            if obj_name in model.state_names:
-                vals = [pts[j][model.index(obj_name)] for j in range(m + 1)]
-            else:
-                vals = [outs[j][out_names.index(obj_name)] for j in range(m + 1)]
-            quad_terms.append(h * sum(float(sch.quadrature[j]) * vals[j] for j in range(m + 1)))
+    pcols = np.arange(n_points)
+    pks = np.concatenate([[0], np.repeat(np.arange(N), m)])
+    g_path_parts, path_lo, path_hi = [], [], []
+    if path_names:
+        outs = evaluate(fo, pcols, pks)
+        for name in path_names:
+            oscale = OUTPUT_SCALE[OUTPUT_UNITS[name]]
+            g_path_parts.append(outs[out_names.index(name)].T / oscale)
+            lo, hi = problem.bounds[name]
+            path_lo.append(np.full(n_points, -np.inf if lo is None else lo / oscale))
+            path_hi.append(np.full(n_points, np.inf if hi is None else hi / oscale))
+    g_path = ca.vertcat(*g_path_parts) if g_path_parts else ca.MX(0, 1)
 
-    g_term, term_lo, term_hi = [], [], []
-    x_end = X(n_points - 1)
-    u_end = w[control_index[N - 1]]
+    x_end = Xall[:, -1]
+    u_end = U[:, -1]
+    end_outputs = fo(x_end, u_end, p)
+    g_term_parts, term_lo, term_hi = [], [], []
     for name, value in problem.terminal.items():
         if name not in model.state_names:
             oscale = OUTPUT_SCALE[OUTPUT_UNITS[name]]
-            g_term.append(fo(x_end, u_end, p)[out_names.index(name)] / oscale)
+            g_term_parts.append(end_outputs[out_names.index(name)] / oscale)
             term_lo.append(value / oscale)
             term_hi.append(value / oscale)
+    g_term = ca.vertcat(*g_term_parts) if g_term_parts else ca.MX(0, 1)
 
     obj = problem.objective
+    obj_name = getattr(obj, "name", None)
+
+    def quantity(values: list[ca.MX], X: ca.MX, name: str) -> ca.MX:
+        if name in model.state_names:
+            return X[model.index(name), :]
+        return values[out_names.index(name)]
+
     if isinstance(obj, MinimizeFinalTime):
         objective_scale = time_scale
         J = T / objective_scale
     elif isinstance(obj, MaximizeFinalOutput):
-        unit = "N" if obj.name in ("Ft",) else OUTPUT_UNITS.get(obj.name, "-")
-        objective_scale = OUTPUT_SCALE.get(unit, 1.0)
-        if obj.name in model.state_names:
-            final = x_end[model.index(obj.name)]
-        else:
-            final = fo(x_end, u_end, p)[out_names.index(obj.name)]
+        objective_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj.name, "-"), 1.0)
+        final = quantity(end_outputs, x_end, obj.name)
         J = -(final - obj.time_weight * T) / objective_scale
     else:
-        unit = OUTPUT_UNITS.get(obj.name, "-")
-        objective_scale = OUTPUT_SCALE.get(unit, 1.0) * time_scale
-        J = -sum(quad_terms) / objective_scale
+        assert isinstance(obj, MaximizeIntegral) and obj_name is not None
+        objective_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj_name, "-"), 1.0) * time_scale
+        qcols = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
+        qks = np.repeat(np.arange(N), m + 1)
+        qvals = evaluate(fo, qcols, qks) if obj_name not in model.state_names else []
+        L = quantity(qvals, Xall[:, qcols.tolist()], obj_name)
+        weights = ca.repmat(ca.DM(sch.quadrature).T, 1, N) * steps[:, qks.tolist()]
+        J = -ca.sum2(L * weights) / objective_scale
 
     if options.control_regularization > 0:
-        dn = [w[control_index[k]] - w[control_index[k - 1]] for k in range(1, N)]
-        J = J + options.control_regularization * sum(d * d for d in dn)
+        dn = U[:, 1:] - U[:, :-1]
+        J = J + options.control_regularization * ca.sumsqr(dn)
 
-    g_all = g_dyn + g_link + g_path + g_term
-    g = ca.vertcat(*g_all)
-    n_dyn = sum(int(gi.numel()) for gi in g_dyn) + len(g_link)
-    n_path = len(g_path)
-    lbg = np.concatenate([np.zeros(n_dyn), np.array(path_lo), np.array(term_lo)])
-    ubg = np.concatenate([np.zeros(n_dyn), np.array(path_hi), np.array(term_hi)])
+    g = ca.vertcat(g_dyn, g_link, g_path, g_term)
+    n_dyn = int(g_dyn.numel()) + int(g_link.numel())
+    n_path = int(g_path.numel())
+    lbg = np.concatenate([np.zeros(n_dyn), *path_lo, np.array(term_lo)])
+    ubg = np.concatenate([np.zeros(n_dyn), *path_hi, np.array(term_hi)])
     blocks = {
         "dynamics": slice(0, n_dyn),
         "path": slice(n_dyn, n_dyn + n_path),
-        "terminal": slice(n_dyn + n_path, n_dyn + n_path + len(g_term)),
+        "terminal": slice(n_dyn + n_path, n_dyn + n_path + int(g_term.numel())),
     }
     return Transcription(
         problem=problem,

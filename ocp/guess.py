@@ -60,26 +60,29 @@ def simulation_guess(trans: Transcription, control: Control | None = None) -> Gu
 
         def reach(t_off: float) -> tuple[float, float, Trajectory, Burst]:
             control = Burst(0.0, t_off)
-            traj = simulate(model, p, control, min(horizon, t_off + 0.3), x0, smoothing=s, rtol=1e-6)
+            traj = simulate(model, p, control, min(horizon, t_off + 0.15), x0, smoothing=s, rtol=1e-6)
             phi_min, t_min = traj.extremum("phi", "min")
             return phi_min, t_min, traj, control
 
-        lo, hi = 0.02, 0.6
-        best = reach(hi)
-        if best[0] > target:
+        # secant on t_off ↦ min φ − target (smooth and decreasing near the root), kept within [0.02, 0.6] s
+        ta, tb = 0.2, 0.26
+        ra, best = reach(ta), reach(tb)
+        fa, fb = ra[0] - target, best[0] - target
+        for _ in range(12):
+            if abs(fb) < 1e-3 or fb == fa:
+                break
+            tc = min(max(tb - fb * (tb - ta) / (fb - fa), 0.02), 0.6)
+            ta, fa, tb = tb, fb, tc
+            best = reach(tb)
+            fb = best[0] - target
+            if tb == 0.6 and fb > 0:
+                break
+        if fb > 1e-3:
             raise ValueError(
-                f"unreachable target: phi = {target:g} rad is not reached even with full activation for {hi:g} s "
+                f"unreachable target: phi = {target:g} rad is not reached with full activation for up to 0.6 s "
                 f"(closest {best[0]:.4f} rad); check the parameters"
             )
-        for _ in range(18):
-            mid = 0.5 * (lo + hi)
-            cand = reach(mid)
-            if cand[0] > target:
-                lo = mid
-            else:
-                hi, best = mid, cand
-            if hi - lo < 2e-4:
-                break
+        hi = tb
         _, t_min, traj, control = best
         return _on_points(trans, traj, control, _clip_time(trans, t_min), f"simulation: burst 0-{hi:.4f} s")
     source = "simulation: burst 0-0.2 s" if control is None else f"simulation: {control!r}"

@@ -16,8 +16,8 @@ ORDERS = {"hermite-simpson": 4, "trapezoidal": 2}
 class CollocationOptions:
     """How to transcribe and solve.
 
-    ``n_intervals`` mesh intervals (equal, or graded by ``mesh_grading``); the neural input is constant on each interval (for every
-    scheme), which is exactly what the replay integrates. ``degree`` applies to LGR only.
+    ``n_intervals`` mesh intervals (equal, or graded by ``mesh_grading``); the neural input is constant on each
+    interval (for every scheme), which is exactly what the replay integrates. ``degree`` applies to LGR only.
     """
 
     n_intervals: int = 50
@@ -42,6 +42,10 @@ class CollocationOptions:
     mesh_grading: float = 1.0
     """Ratio of the first interval's length to the last's (geometric grading); 1 = uniform mesh, > 1 refines
     toward the final time (where a peak-force problem needs resolution), < 1 toward the start."""
+    expand: bool = True
+    """Expand the MX transcription to SX before IPOPT: costs 0.2–1.4 s of set-up (N = 50–200) and halves the
+    time per iteration; measured, the sum is smaller for N ≥ 50 on the complete model, about equal on the
+    minimal one."""
     ipopt_extra: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:

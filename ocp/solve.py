@@ -19,8 +19,9 @@ from .solution import Solution, SolveFailed
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 HINTS = {
-    "Infeasible_Problem_Detected": "the target may be unreachable: check terminal conditions, bounds and the final-time "
-    "upper bound",
+    "Infeasible_Problem_Detected": (
+        "the target may be unreachable: check terminal conditions, bounds and the final-time upper bound"
+    ),
     "Maximum_Iterations_Exceeded": "raise max_iter, start from a warm start, or use a coarser mesh first",
     "Restoration_Failed": "the iterate got stuck; try another guess (warm start or a different mesh)",
     "Maximum_CpuTime_Exceeded": "raise the time limit",
@@ -68,8 +69,9 @@ def solve(
     """Transcribe ``problem`` by direct collocation and solve it with IPOPT.
 
     ``guess``: ``None``/``"simulation"`` (default, a forward simulation), a neural input to simulate
-    (a :class:`dynamics.Control`), ``"linear"``, or a previous :class:`Solution` (warm start). Raises :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does
-    not return an optimal point; the last iterate is attached as ``error.iterate``.
+    (a :class:`dynamics.Control`), ``"linear"``, or a previous :class:`Solution` (warm start). Raises
+    :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does not return an optimal point; the last
+    iterate is attached as ``error.iterate``.
     """
     options = options or CollocationOptions()
     started = time.perf_counter()
@@ -77,7 +79,10 @@ def solve(
     g0 = initial_guess(trans, guess)
     w0 = trans.pack(g0.X, g0.U, g0.T)
     solver = ca.nlpsol(
-        "knee_ocp", "ipopt", trans.nlp, {"ipopt": options.ipopt_options(), "print_time": False, "error_on_fail": False}
+        "knee_ocp",
+        "ipopt",
+        trans.nlp,
+        {"ipopt": options.ipopt_options(), "print_time": False, "error_on_fail": False, "expand": options.expand},
     )
     build = time.perf_counter() - started
     t0 = time.perf_counter()
