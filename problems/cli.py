@@ -15,7 +15,7 @@ from typing import Any, NoReturn, Protocol
 
 from dynamics import SimulationFailed
 
-from . import cli_simulate, cli_solve
+from . import cli_simulate, cli_solve, cli_studies
 from .cli_common import CliError
 
 PROG = "kneeocp"
@@ -27,8 +27,9 @@ class Command(Protocol):
     def register(self, subparsers: Any) -> None: ...
 
 
-COMMANDS: list[Command] = [cli_simulate, cli_solve]
-"""Subcommand modules in help order: simulate, reproduce (cli_simulate); solve, replay (cli_solve)."""
+COMMANDS: list[Command] = [cli_simulate, cli_solve, cli_studies]
+"""Subcommand modules in help order: simulate, reproduce (cli_simulate); solve, replay (cli_solve); compare,
+convergence, sweep (cli_studies)."""
 
 
 class _Parser(argparse.ArgumentParser):

@@ -84,3 +84,28 @@ def plot_comparison(solutions: Sequence[tuple[str, Solution]], path: str | Path)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     return save_figure(fig, path)
+
+
+def plot_sweep(rows: Sequence[dict], names: Sequence[str], path: str | Path, problem: str) -> Path:
+    """The objective against each varied parameter (other parameters at their first value); failures as x."""
+    fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 4), squeeze=False)
+    label = "T [s]" if problem == "min-time" else "objective"
+    for ax, name in zip(axes[0], names, strict=True):
+        others = [n for n in names if n != name]
+        first = {n: rows[0][n] for n in others}
+        sel = [r for r in rows if all(r[n] == v for n, v in first.items())]
+        xs = np.array([r[name] for r in sel], dtype=float)
+        finite = np.isfinite(xs)
+        ok = [r.get("success") for r in sel]
+        ys = np.array([r["objective"] if r.get("success") else np.nan for r in sel], dtype=float)
+        ax.plot(xs[finite], ys[finite], "o-")
+        bad = [x for x, good, fin in zip(xs, ok, finite, strict=True) if not good and fin]
+        if bad:
+            ax.plot(bad, np.full(len(bad), np.nanmin(ys) if np.isfinite(ys).any() else 0.0), "rx", label="failed")
+            ax.legend(fontsize=8)
+        ax.set_xlabel(name)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if not finite.all():
+            ax.set_title(f"{name} = inf (off): {ys[~finite][0]:.6g}" if np.isfinite(ys[~finite]).any() else name)
+    return save_figure(fig, path)
