@@ -98,11 +98,12 @@ def solve_point(
 ) -> tuple[dict[str, Any], Solution | None]:
     """Solve one grid point (in a worker). Never raises for a solver failure: the row says so."""
     started = time.perf_counter()
+    empty: dict[str, Any] = dict.fromkeys(VALUE_COLUMNS)
     try:
         params = KneeParameters().replace(**{**spec.changes, **point})
     except (ValueError, KeyError) as exc:
-        row: dict[str, Any] = {"success": False, "status": "invalid_parameters", "message": str(exc)}
-        return {**point, **row}, None
+        row: dict[str, Any] = {**empty, "success": False, "status": "invalid_parameters", "message": str(exc)}
+        return {**point, **row, "warm_started": False}, None
     sol: Solution | None = None
     try:
         sol, _ = solve_spec(spec, model, params, warm)
@@ -111,8 +112,8 @@ def solve_point(
         if warm is not None:  # a warm start that fails gets one cold try before the point counts as failed
             return solve_point(spec, model, point, None)
         row = solution_row(model, None, exc, time.perf_counter() - started)
-    except Exception as exc:  # a crash in one point must not stop the sweep
-        row = {"success": False, "status": type(exc).__name__, "message": str(exc)}
+    except Exception as exc:  # a crash or an unreachable target in one point must not stop the sweep
+        row = {**empty, "success": False, "status": type(exc).__name__, "message": str(exc)}
     row["warm_started"] = warm is not None
     return {**point, **row}, sol
 
