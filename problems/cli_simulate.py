@@ -17,6 +17,10 @@ from .thesis_runs import ThesisRun, compare, get_run
 
 MODEL_METAVAR = "{complete,simplified-complete,reduced,minimal}"
 METHODS = ("LSODA", "BDF", "Radau")
+DEFAULT_METHOD = "Radau"
+"""Integrator without ``--run``: Radau finished every case we measured. LSODA, faster where it works, can stall
+without end (step size frozen near 1e-9 s once ``Ft`` crosses 0 into compression: thesis runs 4, 6, 22 and
+``--burst 0 0.1`` on the complete model), so it is used only for the thesis runs verified to finish with it."""
 DEFAULT_BURST = (0.0, 0.2)
 DEFAULT_T_FINAL = 3.0
 
@@ -40,7 +44,9 @@ def register(subparsers: Any) -> None:
     sp.add_argument("--t-final", type=float, metavar="S", help=f"duration [s] (default {DEFAULT_T_FINAL:g})")
     sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
     sp.add_argument("--initial", action="append", default=[], metavar="STATE=VALUE", help="initial state override")
-    sp.add_argument("--method", choices=METHODS, help="integrator (default LSODA, or the run's)")
+    sp.add_argument(
+        "--method", choices=METHODS, help=f"integrator (default: the run's with --run, else {DEFAULT_METHOD})"
+    )
     sp.add_argument("--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON")
     sp.add_argument("--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]')")
     sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time")
@@ -137,7 +143,12 @@ def run_simulate(args: argparse.Namespace) -> int:
     control, x0, how = _input_and_state(args, model, run, p)
     t_final = _t_final(args, run)
     x0 = apply_initial(model, x0, parse_initial(model, args.initial))
-    method = args.method or (run.method if run is not None else None) or "LSODA"
+    if args.method is not None:
+        method = args.method
+    elif run is not None:
+        method = run.method or "LSODA"
+    else:
+        method = DEFAULT_METHOD
     traj = simulate(model, p, control, t_final, x0, method=method)
     summary = traj.summary()
     if run is not None:
