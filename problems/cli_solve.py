@@ -8,12 +8,14 @@ import sys
 from typing import Any
 
 from ocp import CollocationOptions, Solution, SolutionFileError, SolveFailed, replay, solve
+from ocp.multistart import MultiStartResult, solve_multistart
 from ocp.options import SCHEMES
 
 from .cli_common import CliError, parse_sets, write_json
 from .max_force import VARIANTS, max_tendon_force, solve_max_force
 from .min_time import min_time_extension
 from .plots_ocp import plot_solution
+from .studies import StudySpec
 from .summary import solution_summary
 
 MODEL_CHOICES = ("complete", "simplified-complete", "reduced", "minimal")
@@ -45,6 +47,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="FILE", help="write a JSON summary")
     p.add_argument("--plot", metavar="FILE", help="write a PNG of the optimum and its replay")
     p.add_argument("--quiet", action="store_true", help="silence IPOPT's iteration log")
+    p.add_argument("--starts", type=int, default=1, help="initial guesses to try (multi-start); keeps the best")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random guesses (multi-start)")
 
 
 def register(subparsers: Any) -> None:
@@ -120,13 +124,18 @@ def _solve_min_time(args: argparse.Namespace) -> int:
         problem = min_time_extension(args.model, params, target_phi=args.target)
     except (ValueError, KeyError) as exc:
         raise CliError(str(exc)) from None
+    if args.starts < 1:
+        raise CliError(f"--starts must be >= 1, got {args.starts}")
     try:
-        solution = solve(problem, _options(args, 1.0))
+        if args.starts == 1:
+            return _finish(args, solve(problem, _options(args, 1.0)))
+        spec = StudySpec("min-time", starts=args.starts, seed=args.seed)
+        result = solve_multistart(problem, _options(args, 1.0), spec.guesses(problem), maximize=False)
     except SolveFailed as exc:
         return _failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    return _finish(args, solution)
+    return _finish(args, result.best, {"multistart": _report_multistart(result)})
 
 
 def _solve_max_force(args: argparse.Namespace) -> int:
@@ -138,16 +147,26 @@ def _solve_max_force(args: argparse.Namespace) -> int:
     except (ValueError, KeyError) as exc:
         raise CliError(str(exc)) from None
     grading = 1.0 if args.variant == "impulse" else 10.0
+    if args.starts < 1:
+        raise CliError(f"--starts must be >= 1, got {args.starts}")
     try:
-        result = solve_max_force(problem, _options(args, grading))
+        if args.starts > 1:
+            spec = StudySpec("max-force", variant=args.variant, starts=args.starts, seed=args.seed)
+            result = solve_multistart(problem, _options(args, grading), spec.guesses(problem), maximize=True)
+        else:
+            result = solve_max_force(problem, _options(args, grading))
     except SolveFailed as exc:
         return _failed(exc)
+    return _finish(args, result.best, {"multistart": _report_multistart(result)})
+
+
+def _report_multistart(result: MultiStartResult) -> dict[str, Any]:
     ms = result.summary()
     print(
         f"multi-start: {ms['converged']}/{ms['starts']} converged, objective {ms['objective_min']:.6g} to "
         f"{ms['objective_max']:.6g}; best from {result.best.guess}"
     )
-    return _finish(args, result.best, {"multistart": ms})
+    return ms
 
 
 def _replay(args: argparse.Namespace) -> int:
