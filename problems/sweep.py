@@ -19,6 +19,7 @@ import io
 import itertools
 import json
 import math
+import multiprocessing
 import os
 import sys
 import time
@@ -160,7 +161,8 @@ class _Progress:
 def _executor(workers: int, scheduler: Any) -> tuple[Any, Callable[..., Any], Callable[[Any], None]]:
     """(submit, wait_first, close) for local processes or a Dask cluster."""
     if scheduler is None:
-        pool = cf.ProcessPoolExecutor(max_workers=workers)
+        # spawn, not fork: a forked child of a process with running threads (BLAS, Dask, IPOPT) can deadlock
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
         def wait_first(futs: set[Any]) -> set[Any]:
             done, _ = cf.wait(futs, return_when=cf.FIRST_COMPLETED)
