@@ -72,7 +72,7 @@ class ThesisRun:
     compare_with: int | None = None
     note: str = ""
     method: str | None = None
-    """Integrator for :func:`dynamics.simulate` (``None``: its default, LSODA)."""
+    """Integrator for :func:`dynamics.simulate`; ``None``: its default (LSODA when these runs were measured)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "changes", _frozen(self.changes))
