@@ -87,13 +87,16 @@ class StudySpec:
 def solve_spec(
     spec: StudySpec, model: str, params: KneeParameters, warm: Solution | None = None
 ) -> tuple[Solution, dict[str, Any]]:
-    """Solve one problem (warm-started from ``warm`` if given, else from the spec's guesses).
+    """Solve one problem from the spec's guesses and, if given, the warm start ``warm`` (tried first).
 
-    Returns the best solution and a multi-start record. Raises :class:`SolveFailed` if no start converges.
+    The warm start alone is not enough: on the complete model a neighbour's optimum can lead IPOPT into a
+    worse local optimum (measured in a muscle-mass sweep: T = 0.27358 s warm against 0.27085 s cold at
+    Mm = 0.95 kg), so the cold guesses are always tried too and the best optimum is kept. Returns the best
+    solution and a multi-start record. Raises :class:`SolveFailed` if no start converges.
     """
     problem = spec.build(model, params)
     options = spec.options()
-    guesses = [warm] if warm is not None else spec.guesses(problem)
+    guesses = ([warm] if warm is not None else []) + spec.guesses(problem)
     result = solve_multistart(problem, options, guesses, maximize=spec.problem == "max-force")
     return result.best, result.summary()
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from dynamics import KneeParameters
+from ocp import solve
 from problems.studies import StudySpec, solve_spec
 from problems.sweep import parse_vary, run_sweep
 
@@ -109,9 +110,19 @@ def test_dask_run_equals_local_run(local_rows, tmp_path):
 
 
 def test_warm_and_cold_starts_agree():
-    params = KneeParameters(Bm=300.0)
-    cold, _ = solve_spec(SPEC, "minimal", params)
-    neighbour, _ = solve_spec(SPEC, "minimal", KneeParameters(Bm=250.0))
-    warm, _ = solve_spec(SPEC, "minimal", params, warm=neighbour)
-    assert warm.guess.startswith("warm start")
+    options = SPEC.options()
+    neighbour = solve(SPEC.build("minimal", KneeParameters(Bm=250.0)), options)
+    problem = SPEC.build("minimal", KneeParameters(Bm=300.0))
+    cold = solve(problem, options)
+    warm = solve(problem, options, guess=neighbour)
+    assert warm.guess.startswith("warm start") and cold.guess.startswith("simulation")
     assert warm.objective == pytest.approx(cold.objective, rel=1e-6)  # IPOPT tol 1e-8 on the scaled problem
+
+
+def test_sweep_points_try_warm_and_cold(tmp_path):
+    params = KneeParameters(Bm=300.0)
+    neighbour, _ = solve_spec(SPEC, "minimal", KneeParameters(Bm=250.0))
+    best, record = solve_spec(SPEC, "minimal", params, warm=neighbour)
+    guesses = [a["guess"] for a in record["attempts"]]
+    assert guesses[0].startswith("warm start") and guesses[1].startswith("simulation")
+    assert best.objective == pytest.approx(min(a["objective"] for a in record["attempts"]))
