@@ -123,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         timings = {m: time_run(n, m, args.repeats, args.timeout) for m in args.methods}
         ok = [t for t in timings.values() if t.status == "ok"]
         spread = (max(t.max_Ft for t in ok) / min(t.max_Ft for t in ok) - 1.0) if len(ok) > 1 else float("nan")
-        used = run.method or "LSODA"
+        used = run.integrator
         cells = " ".join(f"{timings[m].cell(timings.get(ref)):>24}" for m in args.methods)
         print(f"{n:>3} {run.model_name:<20}{cells}   {spread:>12.1e}  {used}")
         if all(t.status == "ok" for t in timings.values()):

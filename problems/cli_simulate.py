@@ -146,7 +146,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.method is not None:
         method = args.method
     elif run is not None:
-        method = run.method or "LSODA"
+        method = run.integrator
     else:
         method = DEFAULT_METHOD
     traj = simulate(model, p, control, t_final, x0, method=method)
@@ -167,7 +167,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
-    """Handler of ``kneeocp reproduce``: 0 if every target run is within the bar, else 1."""
+    """Handler of ``kneeocp reproduce``: 0 if every run simulated and every target run is within the bar, else 1."""
     results = reproduce(args.out, figures=not args.no_figures)
-    bad = [r["run"] for r in results if r["target"] and any(row["passes"] is False for row in r["rows"])]
+    bad = [r["run"] for r in results if r["error"] or (r["target"] and any(x["passes"] is False for x in r["rows"]))]
     return 1 if bad else 0

@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from dynamics import Trajectory, jacobian_function, ode_function, outputs_function
+from dynamics import SimulationFailed, Trajectory, jacobian_function, ode_function, outputs_function
 
 from .cli_common import write_json
-from .plots import Panel, plot_panels, plot_trajectory
+from .plots import Panel, label, plot_panels
 from .thesis_runs import RUNS, Row, ThesisRun, compare, measure, run_thesis
 
 DEFAULT_OUT = Path("out/reproduce")
@@ -81,11 +81,14 @@ _HEADERS = {
 def _print_table(title: str, results: list[dict[str, Any]], out: TextIO) -> None:
     if not results:
         return
-    quantities = [r["quantity"] for r in results[0]["rows"]]
+    quantities = list(RUNS[results[0]["run"]].values)
     print(f"\n{title}   (each column: thesis, ours, difference)", file=out)
     head = "run model               " + " ".join(f"{_HEADERS[q]:^28}" for q in quantities) + "   wall [s]"
     print(head, file=out)
     for res in results:
+        if res["error"]:
+            print(f"{res['run']:>3} {res['model']:<20}SIMULATION FAILED: {res['error']}", file=out)
+            continue
         cells = " ".join(f"{_cell(row):>28}" for row in res["row_objects"])
         verdict = "" if res["target"] else f"   {res['note'].split(':')[0]}"
         bad = [r.quantity for r in res["row_objects"] if r.passes is False]
@@ -98,13 +101,16 @@ def _print_reconstructed(results: list[dict[str, Any]], by_number: dict[int, dic
     title = "Table 7.4 (simplified complete): numbers lost in the OCR, settings reconstructed from Section 7.4"
     print(f"\n{title}", file=out)
     for res in results:
+        if res["error"]:
+            print(f"{res['run']:>3} {res['model']:<20} SIMULATION FAILED: {res['error']}", file=out)
+            continue
         line = (
             f"{res['run']:>3} {res['model']:<20} {res['setting']:<80} final φ {res['final_angle']:.4f} rad "
             f"(π/2 {res['final_angle'] - math.pi / 2:+.4f}), min φ {res['extension']:.4f}, "
             f"Max V {res['max_speed']:.3f}, Max Ft {res['max_Ft']:.1f} N, {res['wall_time_s']:.2f} s"
         )
         other = by_number.get(res["compare_with"] or -1)
-        if other is not None and res["initial"] == "active":
+        if other is not None and not other["error"] and res["initial"] == "active":
             line += (
                 f"; vs run {other['run']}: extension {1000 * (res['extension'] - other['extension']):+.2f} mrad, "
                 f"Max Ft {100 * (res['max_Ft'] / other['max_Ft'] - 1):+.2f} %"
@@ -117,7 +123,7 @@ def _label(run: ThesisRun) -> str:
 
 
 def _figures(trajs: dict[int, Trajectory], out_dir: Path) -> list[Path]:
-    """The thesis' Figures 7.2, 7.3, 7.4–7.6, 7.12, 7.16, 7.17–7.18 from the simulated runs."""
+    """The thesis' Figures 7.2, 7.3, 7.4–7.6, 7.12, 7.16, 7.17–7.18 from the simulated runs (failed runs left out)."""
 
     def curves(*numbers: int) -> list[tuple[str, Trajectory]]:
         return [(_label(RUNS[n]), trajs[n]) for n in numbers if n in trajs]
@@ -134,8 +140,10 @@ def _figures(trajs: dict[int, Trajectory], out_dir: Path) -> list[Path]:
             out_dir / FIGURES[1],
             "Figure 7.3: tendon force of the passive runs",
         ),
-        plot_trajectory(
-            trajs[8], out_dir / FIGURES[2], title="Figures 7.4-7.6: run 8, complete model, burst 0-0.2 s", t_max=1.0
+        plot_panels(
+            [Panel(label(name), curves(8), name, 1.0) for name in ("phi", "phi_dot", "Ft", "lm", "lm_dot", "a")],
+            out_dir / FIGURES[2],
+            "Figures 7.4-7.6: run 8, complete model, burst 0-0.2 s",
         ),
         plot_panels(
             [
@@ -176,9 +184,10 @@ def reproduce(
 ) -> list[dict[str, Any]]:
     """Simulate every run in :data:`~problems.thesis_runs.RUNS`, print the comparison, write figures and JSON.
 
-    Returns one dict per run: ``run``, ``model``, ``table``, ``target``, ``note``, ``wall_time_s``, the measured
-    ``max_speed``, ``max_Ft``, ``extension``, ``final_angle`` and ``rows`` (thesis, ours, diff, tolerance,
-    passes per quantity; empty for runs 25–31).
+    Returns one dict per run: ``run``, ``model``, ``table``, ``target``, ``note``, ``method``, ``wall_time_s``,
+    ``error`` (``None``, or the message of a failed simulation, which is reported and skipped), the measured
+    ``max_speed``, ``max_Ft``, ``extension``, ``final_angle`` and ``rows`` (thesis, ours, diff, tolerance, passes
+    per quantity; empty for runs 25–31).
     """
     out = stream if stream is not None else sys.stdout
     out_path = Path(out_dir)
@@ -188,31 +197,33 @@ def reproduce(
     trajs: dict[int, Trajectory] = {}
     started = time.perf_counter()
     for run in runs:
+        changes = ", ".join(f"{k}={v:g}" for k, v in run.changes.items())
+        res: dict[str, Any] = {
+            "run": run.number,
+            "model": run.model_name,
+            "table": run.table,
+            "target": run.target,
+            "note": run.note,
+            "initial": run.initial,
+            "setting": f"{run.input_label} {run.initial_label}, {changes}",
+            "method": run.integrator,
+            "compare_with": run.compare_with,
+            "error": None,
+        }
         t0 = time.perf_counter()
-        _, traj = run_thesis(run.number)
-        wall = time.perf_counter() - t0
+        try:
+            _, traj = run_thesis(run.number)
+        except SimulationFailed as exc:
+            res.update(error=str(exc), wall_time_s=time.perf_counter() - t0, rows=[], row_objects=[])
+            results.append(res)
+            continue
+        res["wall_time_s"] = time.perf_counter() - t0
         trajs[run.number] = traj
         rows = compare(run, traj)
         m = measure(traj)
-        changes = ", ".join(f"{k}={v:g}" for k, v in run.changes.items())
-        results.append(
-            {
-                "run": run.number,
-                "model": run.model_name,
-                "table": run.table,
-                "target": run.target,
-                "note": run.note,
-                "initial": run.initial,
-                "setting": f"{run.input_label} {run.initial_label}, {changes}",
-                "method": run.method or "LSODA",
-                "compare_with": run.compare_with,
-                "wall_time_s": wall,
-                "n_steps": traj.n_steps,
-                **{k: m[k] for k in ("max_speed", "max_Ft", "extension", "final_angle")},
-                "rows": [_row_dict(r) for r in rows],
-                "row_objects": rows,
-            }
-        )
+        res.update({k: m[k] for k in ("max_speed", "max_Ft", "extension", "final_angle")})
+        res.update(n_steps=traj.n_steps, rows=[_row_dict(r) for r in rows], row_objects=rows)
+        results.append(res)
     total = time.perf_counter() - started
     by_number = {r["run"]: r for r in results}
     for table, title in (
@@ -223,8 +234,8 @@ def reproduce(
         _print_table(title, [r for r in results if r["table"] == table], out)
     _print_reconstructed([r for r in results if r["table"] == "7.4"], by_number, out)
 
-    targets = [r for r in results if r["rows"] and r["target"]]
-    inside = [r for r in targets if all(row["passes"] is not False for row in r["rows"])]
+    targets = [r for r in results if RUNS[r["run"]].values and r["target"]]
+    inside = [r for r in targets if not r["error"] and all(row["passes"] is not False for row in r["rows"])]
     print(
         f"\n{len(inside)} of {len(targets)} target runs within the bar (1 % Max V and Max Ft, 2 mrad extension); "
         f"run 4 is not a target (erratic, see spec). Simulated {len(results)} runs in {total:.1f} s.",

@@ -26,6 +26,7 @@ and these runs have no table values:
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -93,6 +94,11 @@ class ThesisRun:
     @property
     def input_label(self) -> str:
         return "passive" if self.burst is None else f"burst {self.burst[0]:g}-{self.burst[1]:g} s"
+
+    @property
+    def integrator(self) -> str:
+        """The integrator this run uses: :attr:`method`, else :func:`dynamics.simulate`'s default."""
+        return self.method or default_method()
 
     @property
     def initial_label(self) -> str:
@@ -189,6 +195,11 @@ RUNS: Mapping[int, ThesisRun] = MappingProxyType({r.number: r for r in _RUNS})
 
 TABLE_RUNS: tuple[int, ...] = tuple(n for n, r in RUNS.items() if r.values)
 """Runs with thesis table values (1–24)."""
+
+
+def default_method() -> str:
+    """:func:`dynamics.simulate`'s default integrator, read from its signature."""
+    return str(inspect.signature(simulate).parameters["method"].default)
 
 
 def get_run(number: int) -> ThesisRun:

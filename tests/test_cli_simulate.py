@@ -7,6 +7,7 @@ Numbers are checked against thesis Table 7.2, run 8 (complete model, burst 0–0
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -17,13 +18,17 @@ import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
+from dynamics import SimulationFailed, Trajectory
+from problems import reproduce as rep
 from problems.cli import main
 from problems.cli_common import CliError, parse_initial, parse_model, parse_sets, write_csv, write_json
 from problems.reproduce import FIGURES
+from problems.thesis_runs import RUNS, ThesisRun, run_thesis
 
 ROOT = Path(__file__).resolve().parents[1]
 SUMMARY_KEYS = [
@@ -214,3 +219,24 @@ def test_reproduce_writes_figures_and_comparison(tmp_path: Path, capsys: pytest.
     printed = capsys.readouterr().out
     assert "23 of 23 target runs within the bar" in printed
     assert "not a target (erratic, see spec)" in printed
+
+
+def test_reproduce_reports_a_failed_run_and_goes_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run whose simulation fails is reported with its message; the others are still compared and drawn."""
+
+    def flaky(number: int, **options: Any) -> tuple[ThesisRun, Trajectory]:
+        if number == 8:
+            raise SimulationFailed("complete: LSODA stopped at t = 0.1 s: test")
+        return run_thesis(number, **options)
+
+    monkeypatch.setattr(rep, "RUNS", {n: RUNS[n] for n in (3, 8, 10)})
+    monkeypatch.setattr(rep, "run_thesis", flaky)
+    printed = io.StringIO()
+    results = rep.reproduce(tmp_path, stream=printed)
+    by_run = {r["run"]: r for r in results}
+    assert by_run[8]["error"] == "complete: LSODA stopped at t = 0.1 s: test" and by_run[8]["rows"] == []
+    assert by_run[10]["error"] is None and all(row["passes"] for row in by_run[10]["rows"] if row["tolerance"])
+    assert "SIMULATION FAILED: complete: LSODA stopped" in printed.getvalue()
+    assert "2 of 3 target runs within the bar" in printed.getvalue()
+    assert all((tmp_path / name).exists() for name in FIGURES)
+    assert main(["reproduce", "--out", str(tmp_path / "again"), "--no-figures"]) == 1  # a failed run: exit 1
