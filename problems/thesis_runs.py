@@ -22,6 +22,9 @@ and these runs have no table values:
   Figure 7.18, so we read the slack pair as 28 (SC) and 29 (complete);
 * 30 — simplified complete, ``ρ = 1.0``, active, compared with run 22 (Figure 7.18 a, b: "22, 30");
 * 31 — simplified complete, ``ρ = 0.2``, active, compared with run 24 (Figure 7.18 c, d: "24, 31").
+
+Runs 4, 6 and 22 are integrated with Radau (:data:`STALL_METHOD`): LSODA, which was ``dynamics.simulate``'s default
+when these runs were measured, stalls on them. All others use ``simulate``'s default.
 """
 
 from __future__ import annotations
@@ -59,7 +62,13 @@ def _frozen(d: Mapping[str, float]) -> Mapping[str, float]:
 
 @dataclass(frozen=True)
 class ThesisRun:
-    """One Chapter VII run: model, parameter changes, input, initial state, duration and the table's values."""
+    """One Chapter VII run: model, parameter changes, input, initial state, duration and the table's values.
+
+    ``changes`` are the table's parameter columns (``Ep``, ``Bm``, ``Mm``, ``rho``) applied to the thesis defaults;
+    ``burst`` is ``(t_on, t_off)`` of ``n = 1`` or ``None`` (passive); ``values`` the table's numbers (empty for the
+    reconstructed runs 25–31); ``target`` is False for run 4; ``compare_with`` names the run that a Table 7.4 run is
+    compared with in the thesis' figures.
+    """
 
     number: int
     model_name: str
@@ -78,6 +87,9 @@ class ThesisRun:
     def __post_init__(self) -> None:
         object.__setattr__(self, "changes", _frozen(self.changes))
         object.__setattr__(self, "values", _frozen(self.values))
+
+    def __hash__(self) -> int:  # the read-only mappings are not hashable; the number identifies a run
+        return hash(self.number)
 
     @property
     def model(self) -> KneeModel:
