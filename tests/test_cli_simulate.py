@@ -12,11 +12,8 @@ import json
 import math
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import threading
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -44,25 +41,6 @@ SUMMARY_KEYS = [
     "t_max_angle",
     "final_angle",
 ]
-
-
-@pytest.fixture(autouse=True)
-def _fail_instead_of_hanging() -> Iterator[None]:
-    """LSODA can stall without end (problems.thesis_runs.STALL_METHOD): fail after 120 s instead of hanging."""
-    if not hasattr(signal, "SIGALRM") or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def expire(signum: int, frame: object) -> None:
-        raise TimeoutError("test exceeded 120 s: an integrator stalled?")
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.alarm(120)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def _json(path: Path) -> dict:

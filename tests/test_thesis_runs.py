@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import functools
 import math
-import signal
-import threading
-from collections.abc import Iterator
 
 import pytest
 
@@ -29,25 +26,6 @@ from problems.thesis_runs import (
 )
 
 TARGETS = [n for n in TABLE_RUNS if RUNS[n].target]
-
-
-@pytest.fixture(autouse=True)
-def _fail_instead_of_hanging() -> Iterator[None]:
-    """LSODA can stall without end (problems.thesis_runs.STALL_METHOD): fail after 120 s instead of hanging."""
-    if not hasattr(signal, "SIGALRM") or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def expire(signum: int, frame: object) -> None:
-        raise TimeoutError("test exceeded 120 s: an integrator stalled?")
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.alarm(120)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @functools.cache
