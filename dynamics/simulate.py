@@ -1,30 +1,72 @@
 """Forward simulation of a knee model under a neural input, with an adaptive stiff integrator.
 
-``simulate(model, params, control, t_final, x0)`` integrates the model's :func:`~dynamics.base.ode_function`
-with scipy's ``solve_ivp`` (implicit method, Jacobian from CasADi), restarting at each breakpoint of the input,
-and returns a :class:`Trajectory` shaped like ``OdeResult``: ``t``, states and outputs by name, ``success``,
-``message``, step and evaluation counts, and dense output for any time.
+``simulate(model, params, control, t_final, x0)`` integrates the model's :func:`~dynamics.base.ode_function`,
+restarting at each breakpoint of the input, and returns a :class:`Trajectory` shaped like ``OdeResult``: ``t``,
+states and outputs by name, ``success``, ``message``, step and evaluation counts, and dense output for any time.
 
-Integrator choice, measured on run 8 (complete model, 3 s, rtol 1e-8; all three agree to 1e-7 on the table's
-figures): LSODA 0.17 s (1860 steps, 3165 evaluations), BDF 0.48 s (1450 steps, 4202), Radau 0.75 s (1175 steps,
-10388). LSODA, which switches between Adams and BDF by its own stiffness detection and uses the CasADi
-Jacobian when it is in BDF mode, is the default; ``method="BDF"`` or ``"Radau"`` are there to cross-check.
+Integrators (``method``):
+
+* ``"cvodes"``, the default: SUNDIALS' CVODES (variable-order BDF, compiled) through ``casadi.integrator``, with
+  CasADi's exact Jacobian. :func:`cvodes_integrator` builds one integrator per model, smoothing, tolerances and
+  grid size (about 8 ms) and caches it: it integrates one input segment in normalised time ``τ ∈ [0, 1]`` with the
+  segment's length and the input's values at its ends as parameters, so every input that is affine between its
+  breakpoints (``Passive``, ``Burst``, ``PiecewiseConstant``, ``PiecewiseLinear``) reuses it across segments and
+  runs. Samples: an output grid at most :data:`CVODES_OUTPUT_STEP` (1 ms) apart, power-of-two intervals per
+  segment (at least 16, so short segments are sampled densely) and a geometric head after each restart for the
+  fast transient of an input jump. Dense output: a cubic Hermite spline through the samples with the slopes
+  ``f(x, n, p)``, built (like the outputs) on first use. CVODES runs at a tenth of the nominal tolerances
+  (:data:`CVODES_TOLERANCE_FACTOR`), where its global error comes close to LSODA's at the nominal ones.
+* ``"LSODA"``, ``"BDF"``, ``"Radau"``: scipy's ``solve_ivp`` with the CasADi Jacobian and the methods' own
+  dense output. LSODA switches between Adams and BDF by its own stiffness detection.
+
+Measured (``benchmarks/bench_simulate.py``, the 24 runs of Tables 7.1–7.3 at rtol 1e-8, median of 5 on a shared
+2-core machine, integration only): cvodes 0.26 s in total, 3.7–46 ms a run (run 8: 9.9 ms, 4304 evaluations);
+LSODA 4.48 s for the 21 runs it finishes (52–759 ms; run 8: 166 ms, 3165 evaluations), on which cvodes takes
+0.21 s, 21 times less; LSODA stalls on runs 4, 6 and 22, where cvodes takes 39, 4.6 and 8.1 ms and Radau 5.5, 0.45
+and 0.89 s; Radau 24.3 s for all 24. With the table quantities extracted from dense output as well: cvodes 0.44 s,
+LSODA 4.41 s. cvodes and LSODA agree on every table quantity to 1.1e-7 (Max V 3.5e-8, Max Ft 1.1e-7, extension
+2.6e-8 rad); cvodes and Radau on runs 6 and 22 to 3.2e-6; run 4, not a target (erratic), differs by 0.6 % in Max Ft
+(144.2 N, Radau 143.4 N). Against a reference (cvodes at rtol 1e-11 on a 0.1 ms grid; on runs 2, 10 and 24 within
+5e-8 of LSODA at rtol 1e-11) cvodes is within 3.2e-6 on the 23 targets, LSODA (Radau on 6 and 22) within 1.3e-7.
+
+What cvodes does not do as well:
+
+* Between samples the Hermite spline is off by up to about 1e-4 of a state's scale (:data:`STATE_SCALE`) at a
+  kink of the solution (a state-dependent switch: the reduced model's ``a = c``, ``Kt`` at ``Ft = 0``) and in the
+  first milliseconds after an input jump, where LSODA's and Radau's interpolants, sitting on their own small
+  steps, stay within the tolerance. The samples themselves are as accurate as the integration. ``ocp.replay``,
+  which compares states on a dense grid, therefore keeps LSODA.
+* Sustained activation of the models with muscle mass (complete, simplified complete; e.g. a burst longer than
+  0.3 s): at full extension the fibre velocity comes to rest where the force–velocity cube root's slope is
+  infinite (likely cause: Newton's method near an infinite slope; on a pure cube root it diverges), the step size
+  collapses and CVODES gives up with CV_TOO_MUCH_WORK after about 0.2 s. ``fallback`` (default Radau) then
+  re-integrates that segment; with ``fallback=None`` the failure raises :class:`SimulationFailed` with CasADi's
+  message. Of 77 cases tried (four models, three parameter sets, bursts of 0.2–3 s, random piecewise-constant
+  inputs, smoothed models) CVODES failed on 16, all of which Radau finished (39 s for all 77 with the fallback;
+  Radau alone 125 s; LSODA stalled or failed on 10). Options did not cure it: 13 failed with
+  ``newton_scheme="gmres"``, 10 with ``nonlin_conv_coeff=0.01`` (which slows run 14 threefold).
+* Run 14 (Mm = 0.05) chatters about ``Ft = 0`` near rest after 2.5 s: about 22000 CVODES steps, more than 20000
+  of them inside one output interval (hence :data:`CVODES_MAX_NUM_STEPS`), 46 ms in all.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import minimize_scalar
 
 from .base import OUTPUT_UNITS, STATE_UNITS, KneeModel, jacobian_function, ode_function, outputs_function
 from .components import Smoothing
-from .controls import Control, as_control
+from .controls import Burst, Control, Passive, PiecewiseConstant, PiecewiseLinear, as_control
 from .parameters import KneeParameters
 
 STATE_SCALE: dict[str, float] = {
@@ -37,6 +79,48 @@ STATE_SCALE: dict[str, float] = {
 }
 """Typical magnitude of each state, for absolute tolerances (``atol = atol_scale·scale``)."""
 
+METHODS: tuple[str, ...] = ("cvodes", "LSODA", "BDF", "Radau")
+"""Integrators of :func:`simulate`: CasADi's CVODES (compiled BDF) and scipy's three stiff ones."""
+
+DEFAULT_METHOD = "cvodes"
+""":func:`simulate`'s default integrator (module docstring: measured figures)."""
+
+DEFAULT_FALLBACK = "Radau"
+"""Where cvodes fails (or cannot take the input), :func:`simulate` integrates the segment with this method: Radau
+finished every case we tried, where LSODA stalls on some (``problems.thesis_runs.STALL_METHOD``)."""
+
+CVODES_OUTPUT_STEP = 1e-3
+"""Largest spacing [s] of the cvodes output grid; a segment gets ``2^k >= span/step`` equal intervals."""
+
+CVODES_MIN_INTERVALS = 16
+"""Fewest output intervals per segment, so short segments are sampled more densely."""
+
+CVODES_HEAD_GROWTH = 0.05
+"""Relative growth of the cvodes output spacing at the start of a segment: the fast transient after an input jump
+(time constants down to 0.13 ms) is sampled at ``t_k+1 − t_k = 0.05·(t_k − ta)`` from ``1e-3·step`` on until
+the spacing reaches the uniform one (about 200 extra samples per segment)."""
+
+CVODES_TOLERANCE_FACTOR = 0.1
+"""cvodes integrates at ``rtol·0.1`` and ``atol_scale·0.1``: at the same nominal tolerance CVODES' global error
+across the tendon-stiffness switch at ``Ft = 0`` (passive run 2) was 1000 times LSODA's, 4.6e-5 in Max Ft."""
+
+CVODES_MAX_NUM_STEPS = 100_000
+"""CVODES' ``max_num_steps``: most internal steps between two output times before it gives up (CV_TOO_MUCH_WORK)."""
+
+_AFFINE_INPUTS = (Passive, Burst, PiecewiseConstant, PiecewiseLinear)
+"""Input classes that are affine in time between breakpoints, which is what the cvodes backend integrates."""
+
+_CVODES_FLAGS = {
+    "CV_TOO_MUCH_WORK": "max_num_steps internal steps without reaching the next output time",
+    "CV_TOO_MUCH_ACC": "the requested accuracy is below what double precision can deliver",
+    "CV_ERR_FAILURE": "the local error test failed repeatedly or at the smallest step",
+    "CV_CONV_FAILURE": "the Newton iteration failed repeatedly or at the smallest step (NaN or infinite slope?)",
+    "CV_LSETUP_FAIL": "the linear solver's setup (Jacobian factorisation) failed",
+    "CV_LSOLVE_FAIL": "the linear solve failed",
+    "CV_RHSFUNC_FAIL": "the right-hand side failed unrecoverably",
+    "CV_REPTD_RHSFUNC_ERR": "the right-hand side was not finite repeatedly (NaN/inf)",
+}
+
 
 class SimulationFailed(RuntimeError):
     """The integrator did not reach the final time; the message is the integrator's."""
@@ -44,7 +128,13 @@ class SimulationFailed(RuntimeError):
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
-    """A simulated trajectory: ``t`` (the integrator's accepted steps), states and outputs by name.
+    """A simulated trajectory: ``t`` (samples), states and outputs by name.
+
+    The samples are the integrator's accepted steps for the scipy methods and the output grid (every
+    :data:`CVODES_OUTPUT_STEP` or closer) for cvodes; ``n_steps``, ``nfev``, ``njev`` and ``nlu`` always count
+    the integrator's own steps, right-hand-side and Jacobian evaluations and LU factorisations (``stats`` has
+    CVODES' further counters). Dense output between samples is the scipy method's own interpolant, or for cvodes
+    a cubic Hermite spline through the samples with the slopes ``f(x, n, p)`` there.
 
     At an input breakpoint the sample is the end of the segment before it (the left limit), so ``n`` there
     is the earlier segment's value, while ``control(t)`` gives the value of the segment that starts there.
@@ -55,7 +145,7 @@ class Trajectory:
     control: Control
     t: np.ndarray
     states: dict[str, np.ndarray]
-    outputs: dict[str, np.ndarray]
+    outputs: Mapping[str, np.ndarray]
     n: np.ndarray
     success: bool
     message: str
@@ -65,7 +155,12 @@ class Trajectory:
     n_steps: int
     wall_time_s: float
     smoothing: Smoothing | None = None
+    method: str = ""
+    """The integrator that produced the trajectory: a name of :data:`METHODS`, or ``"cvodes+Radau"`` when
+    :func:`simulate` re-integrated some segments with its ``fallback`` (``message`` says which)."""
+    stats: dict[str, int] = field(default_factory=dict, repr=False)
     _segments: list[Any] = field(default_factory=list, repr=False)
+    """``(t0, t1, sol)`` per input segment, ``sol(t)`` the states at ``t0 <= t <= t1``."""
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "t":
@@ -162,6 +257,237 @@ def _segment_times(control: Control, t0: float, tf: float) -> list[float]:
     return [*times, tf]
 
 
+@functools.cache
+def _outputs_matrix(model: KneeModel, smoothing: Smoothing | None) -> ca.Function:
+    """:func:`~dynamics.base.outputs_function` with the outputs stacked in one column (one conversion to numpy)."""
+    f = outputs_function(model, smoothing)
+    x, n, p = (ca.SX.sym(f.name_in(i), f.size_in(i)) for i in range(3))
+    return ca.Function(f"{f.name()}_stacked", [x, n, p], [ca.vertcat(*f(x, n, p))])
+
+
+class _LazyOutputs(Mapping[str, np.ndarray]):
+    """The outputs at the samples, evaluated (all at once) on first access: the states alone need no outputs."""
+
+    def __init__(self, model: KneeModel, smoothing: Smoothing | None, y: np.ndarray, n: np.ndarray, p: np.ndarray):
+        self._args = (model, smoothing, y, n, p)
+        self._values: dict[str, np.ndarray] | None = None
+
+    def _evaluate(self) -> dict[str, np.ndarray]:
+        if self._values is None:
+            model, smoothing, y, n, p = self._args
+            out = np.asarray(_outputs_matrix(model, smoothing)(y, n.reshape(1, -1), p)).reshape(len(OUTPUT_UNITS), -1)
+            self._values = {name: out[i] for i, name in enumerate(OUTPUT_UNITS)}
+        return self._values
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._evaluate()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(OUTPUT_UNITS)
+
+    def __len__(self) -> int:
+        return len(OUTPUT_UNITS)
+
+    def __contains__(self, name: object) -> bool:
+        return name in OUTPUT_UNITS
+
+    def __repr__(self) -> str:
+        return f"<outputs {', '.join(OUTPUT_UNITS)}{'' if self._values else ' (not evaluated yet)'}>"
+
+
+class _HermiteSegment:
+    """Dense output of a cvodes segment: ``scipy.interpolate.CubicHermiteSpline`` through the samples with the
+    slopes ``f(x, n, p)`` there, built on the first call (``sol(t)`` -> states, like scipy's ``OdeSolution``)."""
+
+    def __init__(
+        self, model: KneeModel, smoothing: Smoothing | None, t: np.ndarray, y: np.ndarray, n: np.ndarray, p: np.ndarray
+    ):
+        self._args = (model, smoothing, t, y, n, p)
+        self._spline: CubicHermiteSpline | None = None
+
+    @property
+    def spline(self) -> CubicHermiteSpline:
+        if self._spline is None:
+            model, smoothing, t, y, n, p = self._args
+            dy = np.asarray(ode_function(model, smoothing)(y, n.reshape(1, -1), p))
+            self._spline = CubicHermiteSpline(t, y, dy, axis=1)
+        return self._spline
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        return self.spline(t)
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """One input segment's integration: samples (both ends included), dense output and counters."""
+
+    t: np.ndarray
+    y: np.ndarray
+    n: np.ndarray
+    sol: Callable[[float], np.ndarray]
+    counts: dict[str, int]
+
+
+def _state_scale(model: KneeModel) -> np.ndarray:
+    return np.array([STATE_SCALE[s] for s in model.state_names])
+
+
+@functools.cache
+def _normalised_grid(intervals: int) -> np.ndarray:
+    """Output times in ``τ ∈ [0, 1]``: ``intervals`` equal intervals, the first ones replaced by a geometric
+    head (spacing ``CVODES_HEAD_GROWTH·τ`` from ``τ = 1e-3/intervals``) that resolves the transient after a jump."""
+    d = 1.0 / intervals
+    head = [0.0]
+    s = 1e-3 * d
+    while s < min(d / CVODES_HEAD_GROWTH, 1.0):
+        head.append(s)
+        s *= 1.0 + CVODES_HEAD_GROWTH
+    uniform = np.arange(1, intervals + 1) * d
+    grid = np.concatenate((head, uniform[uniform > head[-1] + 0.5 * d]))
+    grid[-1] = 1.0
+    return grid
+
+
+def _grid_intervals(span: float) -> int:
+    """Output intervals of a cvodes segment: the power of two ``>= span/CVODES_OUTPUT_STEP``, at least
+    :data:`CVODES_MIN_INTERVALS` (powers of two, so that few integrators are built and each is reused)."""
+    need = max(CVODES_MIN_INTERVALS, math.ceil(span / CVODES_OUTPUT_STEP - 1e-9))
+    return 1 << (need - 1).bit_length()
+
+
+@functools.lru_cache(maxsize=256)
+def cvodes_integrator(
+    model: KneeModel,
+    smoothing: Smoothing | None,
+    rtol: float,
+    atol_scale: float,
+    intervals: int,
+    max_step: float = 0.0,
+    max_num_steps: int = CVODES_MAX_NUM_STEPS,
+    options: tuple[tuple[str, Any], ...] = (),
+) -> ca.Function:
+    """CasADi's CVODES on one input segment in normalised time, built once and reused across segments and runs.
+
+    Time ``τ = (t − ta)/T ∈ [0, 1]`` with the segment length ``T`` a parameter, the input affine in ``τ``
+    (``n = n_a + (n_b − n_a)·τ``; constant when ``n_a = n_b``), the state scaled by :data:`STATE_SCALE`
+    (``z = x/scale``, so CVODES' scalar ``abstol = atol_scale`` is the scipy methods' ``atol_scale·scale``):
+    ``dz/dτ = T·f(scale·z, n, p)/scale``, parameters ``[n_a, n_b, T, p]``. The output grid is
+    :func:`_normalised_grid` (``intervals`` equal intervals from 0 to 1 with a denser head); ``max_step`` (0: none)
+    is in ``τ``. The Jacobian is CasADi's, exact. ``rtol`` and ``atol_scale`` are CVODES' own (see
+    :data:`CVODES_TOLERANCE_FACTOR` for what :func:`simulate` passes).
+    """
+    f = ode_function(model, smoothing)
+    scale = _state_scale(model)
+    z = ca.SX.sym("z", model.n_states)
+    tau, na, nb, span = ca.SX.sym("tau"), ca.SX.sym("n_a"), ca.SX.sym("n_b"), ca.SX.sym("T")
+    p = ca.SX.sym("p", f.size1_in(2))
+    ode = span * f(scale * z, na + (nb - na) * tau, p) / scale
+    opts: dict[str, Any] = {
+        "abstol": atol_scale,
+        "reltol": rtol,
+        "max_num_steps": max_num_steps,
+        "show_eval_warnings": False,  # NaN trial states are rejected steps; a failure raises with CVODES' flag
+        "disable_internal_warnings": True,
+    }
+    if max_step > 0.0:
+        opts["max_step_size"] = max_step
+    opts.update(options)
+    dae = {"x": z, "t": tau, "p": ca.vertcat(na, nb, span, p), "ode": ode}
+    name = f"{f.name()}_cvodes_{intervals}"
+    return ca.integrator(name, "cvodes", dae, 0.0, _normalised_grid(intervals), opts)
+
+
+def _cvodes_message(exc: RuntimeError) -> str:
+    """CasADi's message (its last line, which names CVODES' flag), with what the flag means."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    text = lines[-1] if lines else repr(exc)
+    for flag, meaning in _CVODES_FLAGS.items():
+        if f'"{flag}"' in text:
+            return f"{text} ({meaning})"
+    return text
+
+
+def _cvodes_piece(
+    model: KneeModel,
+    smoothing: Smoothing | None,
+    x: np.ndarray,
+    pv: np.ndarray,
+    nfun: Callable[[float], float],
+    ta: float,
+    tb: float,
+    rtol: float,
+    atol_scale: float,
+    max_step: float,
+) -> _Piece:
+    span = tb - ta
+    intervals = _grid_intervals(span)
+    step = max_step / span if np.isfinite(max_step) else 0.0
+    tol = CVODES_TOLERANCE_FACTOR
+    integ = cvodes_integrator(model, smoothing, tol * rtol, tol * atol_scale, intervals, step, CVODES_MAX_NUM_STEPS)
+    scale = _state_scale(model)
+    na, nb = float(nfun(ta)), float(nfun(tb))
+    try:
+        res = integ(x0=x / scale, p=np.concatenate(([na, nb, span], pv)))
+    except RuntimeError as exc:
+        where = f"[{ta:.6g}, {tb:.6g}] s"
+        raise SimulationFailed(f"{model.name}: cvodes failed on {where}: {_cvodes_message(exc)}") from exc
+    y = np.asarray(res["xf"]) * scale[:, None]
+    if not np.all(np.isfinite(y)):
+        raise SimulationFailed(f"{model.name}: cvodes returned non-finite states on [{ta:.6g}, {tb:.6g}] s")
+    st = integ.stats()
+    tau = _normalised_grid(intervals)
+    t = ta + span * tau
+    t[-1] = tb
+    n = na + (nb - na) * tau
+    counts = {
+        "nfev": int(st.get("nfevals", 0)),
+        "njev": int(st.get("n_call_jacF", 0)),
+        "nlu": int(st.get("nlinsetups", 0)),
+        "n_steps": int(st.get("nsteps", 0)),
+        "netfails": int(st.get("netfails", 0)),
+        "nniters": int(st.get("nniters", 0)),
+        "nncfails": int(st.get("nncfails", 0)),
+    }
+    return _Piece(t, y, n, _HermiteSegment(model, smoothing, t, y, n, pv), counts)
+
+
+def _scipy_piece(
+    model: KneeModel,
+    smoothing: Smoothing | None,
+    x: np.ndarray,
+    pv: np.ndarray,
+    nfun: Callable[[float], float],
+    ta: float,
+    tb: float,
+    method: str,
+    rtol: float,
+    atol: np.ndarray,
+    max_step: float,
+) -> _Piece:
+    f = ode_function(model, smoothing)
+    jac = jacobian_function(model, smoothing)
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        dy = np.asarray(f(y, nfun(t), pv)).ravel()
+        if not np.all(np.isfinite(dy)):
+            raise ValueError(f"non-finite state derivative at t = {t:.6g} s (state {y})")
+        return dy
+
+    def rjac(t: float, y: np.ndarray) -> np.ndarray:
+        return np.asarray(jac(y, nfun(t), pv))
+
+    try:
+        res = solve_ivp(
+            rhs, (ta, tb), x, method=method, jac=rjac, rtol=rtol, atol=atol, dense_output=True, max_step=max_step
+        )
+    except (ValueError, ArithmeticError) as exc:  # scipy raises these on inf/NaN states or degenerate spans
+        raise SimulationFailed(f"{model.name}: {method} failed on [{ta:.6g}, {tb:.6g}] s: {exc}") from exc
+    if not res.success:
+        raise SimulationFailed(f"{model.name}: {method} stopped at t = {res.t[-1]:.6g} s: {res.message}")
+    counts = {"nfev": res.nfev, "njev": res.njev, "nlu": res.nlu, "n_steps": res.t.size - 1}
+    return _Piece(res.t, res.y, np.array([nfun(t) for t in res.t]), res.sol, counts)
+
+
 def simulate(
     model: KneeModel,
     params: KneeParameters | None = None,
@@ -170,16 +496,24 @@ def simulate(
     x0: np.ndarray | None = None,
     *,
     t0: float = 0.0,
-    method: str = "LSODA",
+    method: str = DEFAULT_METHOD,
     rtol: float = 1e-8,
     atol_scale: float = 1e-9,
     max_step: float = np.inf,
     smoothing: Smoothing | None = None,
+    fallback: str | None = DEFAULT_FALLBACK,
 ) -> Trajectory:
     """Integrate ``model`` from ``x0`` (default: at rest hanging) under ``control`` on ``[t0, t_final]``.
 
-    Raises :class:`SimulationFailed` with the integrator's message if it stops early, ``ValueError`` on bad
-    input. ``smoothing=None`` integrates the exact model (the default, and what replay uses).
+    ``method`` is one of :data:`METHODS`. cvodes integrates inputs that are affine between their breakpoints
+    (:class:`~dynamics.controls.Passive`, ``Burst``, ``PiecewiseConstant``, ``PiecewiseLinear``). With cvodes,
+    ``fallback`` (a scipy method, default Radau) integrates any other input (a callable ``n(t)``) and re-integrates
+    any input segment on which CVODES fails (module docstring: sustained activation of the models with muscle
+    mass); ``Trajectory.method`` and ``message`` say where. ``fallback=None``: no second try, the failure raises.
+
+    Raises :class:`SimulationFailed` with the integrator's message (CVODES': CasADi's, naming CVODES' flag) if it
+    stops early, ``ValueError`` on bad input. ``smoothing=None`` integrates the exact model (the default, and what
+    replay uses).
     """
     p = params if params is not None else KneeParameters()
     model.check_parameters(p)
@@ -189,82 +523,78 @@ def simulate(
     x = model.rest_state(p) if x0 is None else np.asarray(x0, dtype=float).copy()
     if x.shape != (model.n_states,) or not np.all(np.isfinite(x)):
         raise ValueError(f"x0 must be {model.n_states} finite values ({', '.join(model.state_names)}), got {x0!r}")
-    if method not in ("BDF", "Radau", "LSODA"):
-        raise ValueError(f"method must be one of BDF, Radau, LSODA (stiff integrators), got {method!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of BDF, Radau, LSODA (scipy) or cvodes (CasADi), got {method!r}")
+    if fallback is not None and fallback not in METHODS[1:]:
+        raise ValueError(f"fallback must be None or one of {', '.join(METHODS[1:])}, got {fallback!r}")
+    notes: list[str] = []
+    if method == "cvodes" and type(control) not in _AFFINE_INPUTS:
+        if fallback is None:
+            kinds = ", ".join(c.__name__ for c in _AFFINE_INPUTS)
+            raise ValueError(
+                f"cvodes integrates only inputs affine between breakpoints ({kinds}), not {type(control).__name__}; "
+                "pass fallback= or another method"
+            )
+        method = fallback
+        notes.append(f"{fallback}: cvodes integrates only inputs affine between breakpoints")
 
     f = ode_function(model, smoothing)
-    jac = jacobian_function(model, smoothing)
     pv = np.array(p.vector())
-    atol = atol_scale * np.array([STATE_SCALE[s] for s in model.state_names])
+    atol = atol_scale * _state_scale(model)
 
-    dx0 = np.asarray(f(x, as_control(control)(t0), pv)).ravel()
+    dx0 = np.asarray(f(x, control(t0), pv)).ravel()
     if not np.all(np.isfinite(dx0)):
         raise SimulationFailed(f"{model.name}: the state derivative at the initial state is not finite: x0 = {x}")
 
-    ts: list[np.ndarray] = []
-    ys: list[np.ndarray] = []
-    ns: list[np.ndarray] = []
-    segments: list[Any] = []
-    nfev = njev = nlu = 0
-    success, message = True, "reached the final time"
+    pieces: list[_Piece] = []
     started = time.perf_counter()
     bounds = _segment_times(control, t0, t_final)
-    for k, (ta, tb) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+    for ta, tb in zip(bounds[:-1], bounds[1:], strict=True):
         nfun = control.on_segment(ta, tb)
+        if method != "cvodes":
+            piece = _scipy_piece(model, smoothing, x, pv, nfun, ta, tb, method, rtol, atol, max_step)
+        else:
+            try:
+                piece = _cvodes_piece(model, smoothing, x, pv, nfun, ta, tb, rtol, atol_scale, max_step)
+            except SimulationFailed as exc:
+                if fallback is None:
+                    raise
+                try:
+                    piece = _scipy_piece(model, smoothing, x, pv, nfun, ta, tb, fallback, rtol, atol, max_step)
+                except SimulationFailed as again:
+                    raise SimulationFailed(f"{again}; before that, {exc}") from exc
+                notes.append(f"[{ta:.6g}, {tb:.6g}] s with {fallback} after {exc}")
+        pieces.append(piece)
+        x = piece.y[:, -1]
 
-        def rhs(t: float, y: np.ndarray, nfun: Callable[[float], float] = nfun) -> np.ndarray:
-            dy = np.asarray(f(y, nfun(t), pv)).ravel()
-            if not np.all(np.isfinite(dy)):
-                raise ValueError(f"non-finite state derivative at t = {t:.6g} s (state {y})")
-            return dy
-
-        def rjac(t: float, y: np.ndarray, nfun: Callable[[float], float] = nfun) -> np.ndarray:
-            return np.asarray(jac(y, nfun(t), pv))
-
-        try:
-            res = solve_ivp(
-                rhs, (ta, tb), x, method=method, jac=rjac, rtol=rtol, atol=atol, dense_output=True, max_step=max_step
-            )
-        except (ValueError, ArithmeticError) as exc:  # scipy raises these on inf/NaN states or degenerate spans
-            raise SimulationFailed(f"{model.name}: {method} failed on [{ta:.6g}, {tb:.6g}] s: {exc}") from exc
-        nfev += res.nfev
-        njev += res.njev
-        nlu += res.nlu
-        if not res.success:
-            success, message = False, f"{method} stopped at t = {res.t[-1]:.6g} s: {res.message}"
-            break
-        first = 0 if k == 0 else 1
-        ts.append(res.t[first:])
-        ys.append(res.y[:, first:])
-        ns.append(np.array([nfun(t) for t in res.t[first:]]))
-        segments.append((ta, tb, res.sol))
-        x = res.y[:, -1]
+    t = np.concatenate([pc.t[(k > 0) :] for k, pc in enumerate(pieces)])
+    y = np.concatenate([pc.y[:, (k > 0) :] for k, pc in enumerate(pieces)], axis=1)
+    nvals = np.concatenate([pc.n[(k > 0) :] for k, pc in enumerate(pieces)])
     wall = time.perf_counter() - started
-    if not success:
-        raise SimulationFailed(f"{model.name}: {message}")
-
-    t = np.concatenate(ts)
-    y = np.concatenate(ys, axis=1)
-    nvals = np.concatenate(ns)
-    fo = outputs_function(model, smoothing).map(t.size)
-    outs = fo(y, nvals.reshape(1, -1), np.repeat(pv.reshape(-1, 1), t.size, axis=1))
-    outputs = {name: np.asarray(v).ravel() for name, v in zip(OUTPUT_UNITS, outs, strict=True)}
+    used = method if method != "cvodes" or not notes else f"cvodes+{fallback}"
+    message = "reached the final time" + (f" ({'; '.join(notes)})" if notes else "")
     states = {name: y[i] for i, name in enumerate(model.state_names)}
+    stats: dict[str, int] = {}
+    for pc in pieces:
+        for key, value in pc.counts.items():
+            stats[key] = stats.get(key, 0) + int(value)
     return Trajectory(
         model=model,
         params=p,
         control=control,
         t=t,
         states=states,
-        outputs=outputs,
+        outputs=_LazyOutputs(model, smoothing, y, nvals, pv),
         n=nvals,
-        success=success,
+        success=True,
         message=message,
-        nfev=nfev,
-        njev=njev,
-        nlu=nlu,
-        n_steps=t.size - 1,
+        nfev=stats["nfev"],
+        njev=stats["njev"],
+        nlu=stats["nlu"],
+        n_steps=stats["n_steps"],
         wall_time_s=wall,
         smoothing=smoothing,
-        _segments=segments,
+        method=used,
+        stats=stats,
+        _segments=[(ta, tb, pc.sol) for ta, tb, pc in zip(bounds[:-1], bounds[1:], pieces, strict=True)],
     )

@@ -20,7 +20,7 @@ class CollocationOptions:
     interval (for every scheme), which is exactly what the replay integrates. ``degree`` applies to LGR only.
     """
 
-    n_intervals: int = 50
+    n_intervals: int = 100
     scheme: str = "lgr"
     degree: int = 3
     hessian: str = "limited-memory"

@@ -57,7 +57,7 @@ class ReplayReport:
         }
 
 
-def replay(solution: Solution, method: str = "LSODA", rtol: float = 1e-10, atol_scale: float = 1e-11) -> ReplayReport:
+def replay(solution: Solution, method: str = "cvodes", rtol: float = 1e-10, atol_scale: float = 1e-11) -> ReplayReport:
     """Replay ``solution``'s control on the exact model (see the module docstring)."""
     prob = solution.problem
     traj = simulate(

@@ -16,11 +16,11 @@ from .reproduce import DEFAULT_OUT, reproduce
 from .thesis_runs import ThesisRun, compare, get_run
 
 MODEL_METAVAR = "{complete,simplified-complete,reduced,minimal}"
-METHODS = ("LSODA", "BDF", "Radau")
-DEFAULT_METHOD = "Radau"
-"""Integrator without ``--run``: Radau finished every case we measured. LSODA, faster where it works, can stall
-without end (step size frozen near 1e-9 s once ``Ft`` crosses 0 into compression: thesis runs 4, 6, 22 and
-``--burst 0 0.1`` on the complete model), so it is used only for the thesis runs verified to finish with it."""
+METHODS = ("cvodes", "LSODA", "BDF", "Radau")
+DEFAULT_METHOD = "cvodes"
+"""Integrator without ``--run``: ``dynamics.simulate``'s default (cvodes). LSODA can stall without end (step size
+frozen near 1e-9 s once ``Ft`` crosses 0 into compression: thesis runs 4, 6, 22 and ``--burst 0 0.1`` on the
+complete model); it stays selectable with ``--method``."""
 DEFAULT_BURST = (0.0, 0.2)
 DEFAULT_T_FINAL = 3.0
 

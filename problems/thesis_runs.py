@@ -23,8 +23,8 @@ and these runs have no table values:
 * 30 — simplified complete, ``ρ = 1.0``, active, compared with run 22 (Figure 7.18 a, b: "22, 30");
 * 31 — simplified complete, ``ρ = 0.2``, active, compared with run 24 (Figure 7.18 c, d: "24, 31").
 
-Runs 4, 6 and 22 are integrated with Radau (:data:`STALL_METHOD`): LSODA, which was ``dynamics.simulate``'s default
-when these runs were measured, stalls on them. All others use ``simulate``'s default.
+Every run uses ``dynamics.simulate``'s default integrator (cvodes). :data:`STALL_METHOD` records why LSODA, the
+earlier default, is not used for runs 4, 6 and 22: it stalls on them.
 """
 
 from __future__ import annotations
@@ -163,7 +163,8 @@ def _c(Mm: float = 0.95, Bm: float = 257.1, Ep: float = 1.50) -> dict[str, float
 
 
 _RUN4 = "not a target (erratic, see spec): the muscle mass bounces on the tendon; Max Ft 192 N printed, ~143 N exact"
-_LSODA_STALLS = {"method": STALL_METHOD}
+_LSODA_STALLS: dict[str, Any] = {}
+"""Per-run integrator pins: none since cvodes is the default (Radau was pinned on runs 4, 6, 22 under LSODA)."""
 
 _RUNS: list[ThesisRun] = [
     # Table 7.1, passive (Ep = PASSIVE_EP = 0.70 unless changed).
