@@ -34,8 +34,11 @@ What cvodes does not do as well:
 * Between samples the Hermite spline is off by up to about 1e-4 of a state's scale (:data:`STATE_SCALE`) at a
   kink of the solution (a state-dependent switch: the reduced model's ``a = c``, ``Kt`` at ``Ft = 0``) and in the
   first milliseconds after an input jump, where LSODA's and Radau's interpolants, sitting on their own small
-  steps, stay within the tolerance. The samples themselves are as accurate as the integration. ``ocp.replay``,
-  which compares states on a dense grid, therefore keeps LSODA.
+  steps, stay within the tolerance. The samples themselves are as accurate as the integration. In ``ocp.replay``
+  (rtol 1e-10, the min-time solutions of all four models, N = 100) that leaves every reported figure unchanged to
+  four digits (replay minus optimum: up to 54 N and 1.8 mrad) while cvodes takes 150–230 ms against LSODA's
+  490–580 ms; on the dense grid cvodes' states are within 3.5e-5 N and 6e-6 rad/s of Radau's, LSODA's within
+  3.4e-6 N and 2e-8 rad/s.
 * Sustained activation of the models with muscle mass (complete, simplified complete; e.g. a burst longer than
   0.3 s): at full extension the fibre velocity comes to rest where the force–velocity cube root's slope is
   infinite (likely cause: Newton's method near an infinite slope; on a pure cube root it diverges), the step size
