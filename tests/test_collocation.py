@@ -16,33 +16,40 @@ U_MAX = 1.0
 DISTANCE = 1.0
 
 
-class DoubleIntegrator(KneeModel):
-    """``φ̈ = U_MAX·(1 − 2n)``: full input brakes, none accelerates back (a sliding mass on the knee's names)."""
+class _SecondOrder(KneeModel):
+    """A toy ``φ̈ = acceleration(φ, n)`` on the knee's state names; every model output is 0 except ``phi_ddot``."""
 
-    name = "double_integrator"
-    label = "double integrator"
     state_names = ("phi", "phi_dot")
     uses_rho = False
 
+    def acceleration(self, phi, n):
+        raise NotImplementedError
+
     def evaluate(self, x, n, p, s):
-        acc = U_MAX * (1.0 - 2.0 * n)
+        acc = self.acceleration(x[0], n)
         out = {k: 0.0 * x[0] for k in OUTPUT_UNITS}
         out["phi_ddot"] = acc
         return [x[1], acc], out
 
 
-class Pendulum(KneeModel):
+class DoubleIntegrator(_SecondOrder):
+    """``φ̈ = U_MAX·(1 − 2n)``: full input brakes, none accelerates back (a sliding mass on the knee's names)."""
+
+    name = "double_integrator"
+    label = "double integrator"
+
+    def acceleration(self, phi, n):
+        return U_MAX * (1.0 - 2.0 * n)
+
+
+class Pendulum(_SecondOrder):
     """``φ̈ = −sin(φ − 2)``, no input: a smooth nonlinear test of the collocation equations alone."""
 
     name = "pendulum"
     label = "pendulum"
-    state_names = ("phi", "phi_dot")
-    uses_rho = False
 
-    def evaluate(self, x, n, p, s):
-        acc = -ca.sin(x[0] - 2.0) + 0.0 * n
-        out = {k: 0.0 * x[0] for k in OUTPUT_UNITS}
-        return [x[1], acc], out
+    def acceleration(self, phi, n):
+        return -ca.sin(phi - 2.0) + 0.0 * n
 
 
 def _double_integrator_problem() -> OcpProblem:

@@ -59,26 +59,33 @@ def test_text_file_is_rejected(tmp_path):
         Solution.load(path)
 
 
-def test_inconsistent_shapes_are_rejected(solution, tmp_path):
+def _tampered(solution, tmp_path, change):
+    """Save ``solution``, apply ``change(arrays)`` to the stored arrays, write them back; returns the path."""
     path = tmp_path / "sol.npz"
     solution.save(path)
     with np.load(path) as data:
         arrays = {k: data[k] for k in data.files}
-    arrays["n"] = arrays["n"][:-1]
+    change(arrays)
     np.savez(path, **arrays)
+    return path
+
+
+def test_inconsistent_shapes_are_rejected(solution, tmp_path):
+    def drop_last_control(arrays):
+        arrays["n"] = arrays["n"][:-1]
+
+    path = _tampered(solution, tmp_path, drop_last_control)
     with pytest.raises(SolutionFileError, match="array shapes"):
         Solution.load(path)
 
 
 def test_wrong_format_tag_is_rejected(solution, tmp_path):
-    path = tmp_path / "sol.npz"
-    solution.save(path)
-    with np.load(path) as data:
-        arrays = {k: data[k] for k in data.files}
-    meta = json.loads(arrays["meta"].tobytes())
-    meta["format"] = "something-else/9"
-    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    np.savez(path, **arrays)
+    def retag(arrays):
+        meta = json.loads(arrays["meta"].tobytes())
+        meta["format"] = "something-else/9"
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+
+    path = _tampered(solution, tmp_path, retag)
     with pytest.raises(SolutionFileError, match="format"):
         Solution.load(path)
 
