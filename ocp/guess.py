@@ -18,7 +18,7 @@ import numpy as np
 from dynamics import Burst, Control, Trajectory, simulate
 
 from .collocation import Transcription
-from .problem import FreeTime, MaximizeFinalOutput
+from .problem import FreeTime, MaximizeFinalOutput, OcpProblem
 
 if TYPE_CHECKING:
     from .solution import Solution
@@ -42,16 +42,34 @@ def _on_points(trans: Transcription, traj: Trajectory, control: Control, T: floa
     return Guess(X, U, T, source)
 
 
-def _clip_time(trans: Transcription, T: float) -> float:
-    ft = trans.problem.final_time
+def _clip_time(prob: OcpProblem, T: float) -> float:
+    ft = prob.final_time
     if isinstance(ft, FreeTime):
         return float(np.clip(T, ft.lower, ft.upper))
     return float(ft)
 
 
-def simulation_guess(trans: Transcription, control: Control | None = None) -> Guess:
-    """Forward-simulation guess (see the module docstring); ``control`` replaces the default burst."""
-    prob = trans.problem
+@dataclass(frozen=True)
+class GuessRun:
+    """The forward simulation behind a guess: trajectory, the input simulated, ``T`` and a description."""
+
+    trajectory: Trajectory
+    control: Control
+    T: float
+    source: str
+
+
+def simulation_guess(trans: Transcription, control: Control | None = None, run: GuessRun | None = None) -> Guess:
+    """Forward-simulation guess (see the module docstring); ``control`` replaces the default burst.
+
+    ``run``, if given, is a :func:`guess_run` already made for this problem (it is not simulated again).
+    """
+    run = run or guess_run(trans.problem, control)
+    return _on_points(trans, run.trajectory, run.control, _clip_time(trans.problem, run.T), run.source)
+
+
+def guess_run(prob: OcpProblem, control: Control | None = None) -> GuessRun:
+    """The forward simulation of :func:`simulation_guess` (see the module docstring)."""
     model, p, s = prob.model, prob.params, prob.smoothing
     x0 = prob.initial_state()
     horizon = prob.final_time.upper if isinstance(prob.final_time, FreeTime) else float(prob.final_time)
@@ -84,7 +102,7 @@ def simulation_guess(trans: Transcription, control: Control | None = None) -> Gu
             )
         hi = tb
         _, t_min, traj, control = best
-        return _on_points(trans, traj, control, _clip_time(trans, t_min), f"simulation: burst 0-{hi:.4f} s")
+        return GuessRun(traj, control, _clip_time(prob, t_min), f"simulation: burst 0-{hi:.4f} s")
     source = "simulation: burst 0-0.2 s" if control is None else f"simulation: {control!r}"
     control = Burst(0.0, 0.2) if control is None else control
     traj = simulate(model, p, control, horizon, x0, smoothing=s, rtol=1e-6)
@@ -95,12 +113,12 @@ def simulation_guess(trans: Transcription, control: Control | None = None) -> Gu
         name = prob.objective.name
         vals = np.array([traj.value_at(name, t) for t in tt]) - prob.objective.time_weight * tt
         T = float(tt[int(np.argmax(vals))])
-    return _on_points(trans, traj, control, _clip_time(trans, T), source)
+    return GuessRun(traj, control, _clip_time(prob, T), source)
 
 
 def warm_start_guess(trans: Transcription, previous: Solution) -> Guess:
     """A previous solution, re-interpolated onto this transcription's points (its ``T`` scaled along)."""
-    T = _clip_time(trans, previous.t_final)
+    T = _clip_time(trans.problem, previous.t_final)
     times = trans.point_times(T) * (previous.t_final / T)
     X = previous.evaluate(times)
     mesh = times[:: trans.scheme.m]

@@ -42,10 +42,25 @@ class CollocationOptions:
     mesh_grading: float = 1.0
     """Ratio of the first interval's length to the last's (geometric grading); 1 = uniform mesh, > 1 refines
     toward the final time (where a peak-force problem needs resolution), < 1 toward the start."""
+    mesh: tuple[float, ...] | None = None
+    """Explicit interval lengths as fractions of ``T`` (``n_intervals`` positive numbers, normalised to sum 1);
+    overrides ``mesh_grading``. :func:`ocp.mesh.adapted_mesh` computes one from a trajectory."""
+    adapt_mesh: bool = True
+    """Place the intervals by the local error of the guess' trajectory (:mod:`ocp.mesh`) when neither ``mesh``
+    nor ``mesh_grading`` is given and the guess comes from a simulation or a previous solution. Measured on
+    minimum-time extension of the complete model: uniform meshes of 50–200 intervals gave ``T`` from 0.2642 to
+    0.2736 s depending on scheme and mesh, adapted ones 0.2703–0.2716 s, with replays 10–100× closer."""
     expand: bool = True
     """Expand the MX transcription to SX before IPOPT: costs 0.2–1.4 s of set-up (N = 50–200) and halves the
     time per iteration; measured, the sum is smaller for N ≥ 50 on the complete model, about equal on the
     minimal one."""
+    acceptable_tol: float = 1e-3
+    acceptable_obj_change_tol: float = 1e-7
+    """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the
+    objective changes by less than this (relative), the dual infeasibility is below ``acceptable_tol`` and the
+    constraints and complementarity hold to 1e-6. Without it L-BFGS crept on for 1500–2300 iterations at
+    μ = 1e-11 on some meshes, changing ``T`` by 6e-5 relative (dual infeasibility stuck at 1.6e-4)."""
+    acceptable_iter: int = 10
     ipopt_extra: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
@@ -61,11 +76,21 @@ class CollocationOptions:
             raise ValueError(f"CollocationOptions.tol must be > 0, got {self.tol!r}")
         if not (isinstance(self.mesh_grading, int | float) and 1e-3 <= self.mesh_grading <= 1e3):
             raise ValueError(f"CollocationOptions.mesh_grading must lie in [0.001, 1000], got {self.mesh_grading!r}")
+        if self.mesh is not None:
+            fr = np.asarray(self.mesh, dtype=float)
+            if fr.shape != (self.n_intervals,) or not np.all(np.isfinite(fr)) or not np.all(fr > 0):
+                raise ValueError(
+                    f"CollocationOptions.mesh must be {self.n_intervals} positive interval fractions, "
+                    f"got {fr.size} values (min {fr.min() if fr.size else float('nan'):g})"
+                )
+            object.__setattr__(self, "mesh", tuple(float(v) for v in fr / fr.sum()))
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ValueError(f"CollocationOptions.max_iter must be an integer >= 1, got {self.max_iter!r}")
 
     def mesh_fractions(self) -> np.ndarray:
         """Interval lengths as fractions of ``T`` (sum 1), geometric from first to last by ``mesh_grading``."""
+        if self.mesh is not None:
+            return np.array(self.mesh)
         N = self.n_intervals
         w = self.mesh_grading ** (-np.arange(N) / max(N - 1, 1))
         return w / w.sum()
@@ -83,6 +108,11 @@ class CollocationOptions:
             "linear_solver": self.linear_solver,
             "mu_strategy": self.mu_strategy,
             "hessian_approximation": self.hessian,
+            "acceptable_tol": self.acceptable_tol,
+            "acceptable_obj_change_tol": self.acceptable_obj_change_tol,
+            "acceptable_iter": self.acceptable_iter,
+            "acceptable_constr_viol_tol": 1e-6,
+            "acceptable_compl_inf_tol": 1e-6,
             "sb": "yes",
         }
         opts.update(dict(self.ipopt_extra))
@@ -90,5 +120,6 @@ class CollocationOptions:
 
     def describe(self) -> dict[str, Any]:
         d = {k: v for k, v in vars(self).items() if k != "ipopt_extra"}
+        d["mesh"] = None if self.mesh is None else list(self.mesh)
         d["ipopt_extra"] = [list(kv) for kv in self.ipopt_extra]
         return d

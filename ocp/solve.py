@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from dynamics import Control
+from dynamics import Control, SimulationFailed, simulate
 
 from .collocation import Transcription, transcribe
-from .guess import Guess, linear_guess, simulation_guess, warm_start_guess
+from .guess import Guess, GuessRun, guess_run, linear_guess, simulation_guess, warm_start_guess
+from .mesh import adapted_mesh
 from .options import CollocationOptions
 from .problem import MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
 from .solution import Solution, SolveFailed
@@ -47,9 +49,9 @@ def _physical_objective(trans: Transcription, f: float) -> float:
     raise TypeError(type(obj))
 
 
-def initial_guess(trans: Transcription, guess: Any) -> Guess:
+def initial_guess(trans: Transcription, guess: Any, run: GuessRun | None = None) -> Guess:
     if guess is None or guess == "simulation":
-        return simulation_guess(trans)
+        return simulation_guess(trans, run=run)
     if guess == "linear":
         return linear_guess(trans)
     if isinstance(guess, Solution):
@@ -57,8 +59,35 @@ def initial_guess(trans: Transcription, guess: Any) -> Guess:
     if isinstance(guess, Guess):
         return guess
     if isinstance(guess, Control):
-        return simulation_guess(trans, guess)
+        return simulation_guess(trans, guess, run=run)
     raise ValueError(f"guess must be 'simulation', 'linear', a Solution or a Guess, got {guess!r}")
+
+
+def mesh_for(
+    problem: OcpProblem, options: CollocationOptions, guess: Any
+) -> tuple[CollocationOptions, GuessRun | None]:
+    """The options with an adapted mesh (see ``CollocationOptions.adapt_mesh``) and the guess' simulation.
+
+    The trajectory is the guess' forward simulation, or for a warm start the previous solution's control
+    simulated on the smoothed model; a ``"linear"`` or explicit :class:`Guess` keeps the mesh as it is.
+    """
+    if not options.adapt_mesh or options.mesh is not None or options.mesh_grading != 1.0:
+        return options, None
+    run = None
+    if guess is None or guess == "simulation" or isinstance(guess, Control):
+        run = guess_run(problem, None if guess is None or guess == "simulation" else guess)
+        traj, control, T = run.trajectory, run.control, run.T
+    elif isinstance(guess, Solution):
+        control, T = guess.control_function(), guess.t_final
+        try:
+            x0 = problem.initial_state()
+            traj = simulate(problem.model, problem.params, control, T, x0, smoothing=problem.smoothing)
+        except SimulationFailed:
+            return options, None
+    else:
+        return options, None
+    fr = adapted_mesh(problem.model, problem.params, problem.smoothing, traj, control, T, options.n_intervals)
+    return replace(options, mesh=fr), run
 
 
 def solve(
@@ -75,8 +104,9 @@ def solve(
     """
     options = options or CollocationOptions()
     started = time.perf_counter()
+    options, run = mesh_for(problem, options, guess)
     trans = transcribe(problem, options)
-    g0 = initial_guess(trans, guess)
+    g0 = initial_guess(trans, guess, run)
     w0 = trans.pack(g0.X, g0.U, g0.T)
     solver = ca.nlpsol(
         "knee_ocp",

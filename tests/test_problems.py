@@ -1,7 +1,7 @@
 """The user-facing problems on every model: convergence, constraints at every collocation point, replay bounds.
 
-Bounds below were measured at the default mesh (LGR degree 3, N = 100, L-BFGS) and are set at about 2-5x the
-measured value; the measured value is written beside each.
+Bounds below were measured at the default mesh (LGR degree 3, N = 100 adapted to the guess, L-BFGS) and are
+set at about 2-15x the measured value; the measured value is written beside each.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import pytest
 
 from dynamics import Burst, KneeParameters, get_model, simulate
 from ocp import CollocationOptions, replay, solve
+from ocp.solve import SUCCESS
 from problems.max_force import guess_controls, max_tendon_force
 from problems.min_time import min_time_extension
 
@@ -18,10 +19,10 @@ OPTIONS = CollocationOptions(n_intervals=100, print_level=0)
 
 # model -> (replay |phi(T)| bound [rad], measured; T range [s])
 MIN_TIME = {
-    "minimal": (1e-4, "4.1e-6", (0.2555, 0.2565)),  # other tools on the same smoothed model: T = 0.25593 s
-    "simplified_complete": (1e-4, "1.4e-5", (0.265, 0.275)),
-    "reduced": (1e-3, "2.2e-4", (0.245, 0.26)),
-    "complete": (2e-3, "5.3e-4", (0.265, 0.275)),
+    "minimal": (1e-4, "8.4e-6", (0.2555, 0.2565)),  # other tools on the same smoothed model: T = 0.25593 s
+    "simplified_complete": (1e-4, "6.5e-6", (0.2700, 0.2712)),
+    "reduced": (1e-4, "5.3e-6", (0.2480, 0.2490)),
+    "complete": (2e-4, "-4.0e-5", (0.2700, 0.2725)),  # uniform meshes gave 0.2642-0.2736 s
 }
 
 
@@ -33,7 +34,7 @@ def min_time_solution(request):
 
 def test_min_time_converges_within_constraints(min_time_solution):
     model, sol, _ = min_time_solution
-    assert sol.status == "Solve_Succeeded"
+    assert sol.status in SUCCESS
     assert sol.max_constraint_violation < 1e-6
     phi = sol.x_points[sol.model.index("phi")]
     assert phi.min() >= -1e-6, "phi >= 0 at every collocation point"

@@ -9,12 +9,14 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from dynamics import KneeParameters
 from ocp import solve
+from ocp.solve import SUCCESS
 from problems.studies import StudySpec, solve_spec
 from problems.sweep import parse_vary, run_sweep
 
@@ -38,7 +40,7 @@ def test_csv_holds_every_point_with_status(local_rows):
     with open(out / "sweep.csv") as fh:
         table = list(csv.DictReader(fh))
     assert [float(r["Bm"]) for r in table] == VARY[0][1]
-    assert all(r["status"] == "Solve_Succeeded" for r in table)
+    assert all(r["status"] in SUCCESS for r in table)
     # more parallel damping, slower extension (measured: 0.2418, 0.256, 0.273, 0.29 s at N = 30)
     times = [float(r["final_time"]) for r in table]
     assert times == sorted(times) and times[-1] > times[0] + 0.03
@@ -106,17 +108,22 @@ def test_dask_run_equals_local_run(local_rows, tmp_path):
     for (b1, s1, o1), (b2, s2, o2) in zip(_objectives(rows), _objectives(reference), strict=True):
         assert (b1, s1) == (b2, s2)
         assert o1 == pytest.approx(o2, rel=1e-9)
-    assert json.loads((tmp_path / "sweep.json").read_text())["rows"][0]["status"] == "Solve_Succeeded"
+    assert json.loads((tmp_path / "sweep.json").read_text())["rows"][0]["status"] in SUCCESS
 
 
-def test_warm_and_cold_starts_agree():
-    options = SPEC.options()
+@pytest.mark.parametrize("adapt", [False, True])
+def test_warm_and_cold_starts_agree(adapt):
+    options = replace(SPEC.options(), adapt_mesh=adapt)
     neighbour = solve(SPEC.build("minimal", KneeParameters(Bm=250.0)), options)
     problem = SPEC.build("minimal", KneeParameters(Bm=300.0))
     cold = solve(problem, options)
     warm = solve(problem, options, guess=neighbour)
     assert warm.guess.startswith("warm start") and cold.guess.startswith("simulation")
-    assert warm.objective == pytest.approx(cold.objective, rel=1e-6)  # IPOPT tol 1e-8 on the scaled problem
+    if not adapt:  # the same mesh: the same optimum to IPOPT's tolerance
+        assert warm.objective == pytest.approx(cold.objective, rel=1e-6)
+    else:  # each mesh adapted to its own guess (measured 5.5e-5 apart at N = 30): the discretisation error
+        assert warm.options.mesh != cold.options.mesh
+        assert warm.objective == pytest.approx(cold.objective, rel=3e-4)
 
 
 def test_sweep_points_try_warm_and_cold(tmp_path):

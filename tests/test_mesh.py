@@ -1,0 +1,108 @@
+"""Adapted meshes (ocp.mesh): equidistribution, where the intervals go, and what they buy on the complete model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocp import CollocationOptions, replay, solve
+from ocp import mesh as M
+from ocp.guess import guess_run
+from ocp.solution import Solution
+from ocp.solve import SUCCESS
+from problems.min_time import min_time_extension
+
+
+def test_uniform_density_gives_a_uniform_mesh():
+    t = np.linspace(0.0, 2.0, 801)
+    fr = M.equidistribute(t, np.full(800, 3.0), 40)
+    assert fr.sum() == pytest.approx(1.0, abs=1e-14)
+    assert np.allclose(fr, 1.0 / 40, rtol=1e-12)
+
+
+def test_step_density_is_split_in_proportion():
+    # density 1 on [0, 1), 9 on [1, 2): after the uniform share u the densities are (1-u)·d/mean + u
+    t = np.linspace(0.0, 2.0, 2001)
+    d = np.where(t[:-1] < 1.0, 1.0, 9.0)
+    fr = M.equidistribute(t, d, 100)
+    u = M.UNIFORM_SHARE
+    lo, hi = (1 - u) * 1 / 5 + u, (1 - u) * 9 / 5 + u
+    n_lo = 100 * lo / (lo + hi)  # intervals on the first half
+    nodes = np.concatenate([[0.0], np.cumsum(fr)]) * 2.0
+    assert np.sum(nodes < 1.0 - 1e-9) - 1 == pytest.approx(n_lo, abs=1.0)
+    assert fr[0] / fr[-1] == pytest.approx(hi / lo, rel=1e-6)
+
+
+def test_interval_ratio_is_capped():
+    t = np.linspace(0.0, 1.0, 4001)
+    d = np.full(4000, 1e-6)
+    d[:10] = 1e6  # a spike
+    fr = M.equidistribute(t, d, 50)
+    assert fr.max() / fr.min() <= M.MAX_RATIO * 1.05
+
+
+def test_zero_density_falls_back_to_uniform():
+    t = np.linspace(0.0, 1.0, 101)
+    assert np.allclose(M.equidistribute(t, np.zeros(100), 10), 0.1)
+
+
+def test_complete_model_mesh_resolves_the_onset_and_the_switch_off():
+    problem = min_time_extension("complete")
+    run = guess_run(problem)
+    fr = np.array(
+        M.adapted_mesh(problem.model, problem.params, problem.smoothing, run.trajectory, run.control, run.T, 100)
+    )
+    h = fr * run.T
+    nodes = np.concatenate([[0.0], np.cumsum(h)])
+    # activation onset (tau_act = 1.2 ms) and the tendon-mass ringing: the first intervals are the shortest
+    assert h[:5].max() < 0.25 * np.median(h)
+    # the burst's switch-off (t_off of the guess): short intervals around it as well
+    t_off = run.control.t_off
+    k = int(np.searchsorted(nodes, t_off)) - 1
+    assert h[k] < 0.5 * np.median(h)
+    assert h.max() / h.min() <= M.MAX_RATIO * 1.05
+
+
+def test_options_mesh_is_validated_and_normalised():
+    with pytest.raises(ValueError, match="CollocationOptions.mesh must be 4 positive"):
+        CollocationOptions(n_intervals=4, mesh=(0.5, 0.5))
+    with pytest.raises(ValueError, match="CollocationOptions.mesh must be 3 positive"):
+        CollocationOptions(n_intervals=3, mesh=(0.5, -0.1, 0.6))
+    o = CollocationOptions(n_intervals=3, mesh=(1.0, 2.0, 1.0))
+    assert o.mesh_fractions() == pytest.approx([0.25, 0.5, 0.25])
+
+
+@pytest.fixture(scope="module")
+def complete_schemes():
+    problem = min_time_extension("complete")
+    return {
+        scheme: solve(problem, CollocationOptions(n_intervals=50, scheme=scheme, print_level=0))
+        for scheme in ("lgr", "hermite-simpson", "trapezoidal")
+    }
+
+
+def test_complete_model_schemes_agree_on_adapted_meshes(complete_schemes):
+    # measured at N = 50: LGR 0.271428, HS 0.271493, trapezoidal 0.270275 s; LGR at N = 200: 0.271446 s.
+    # On uniform meshes the same three gave 0.272595, 0.267802 and 0.264221 s (replays 2-9 mrad short).
+    reference = 0.271446
+    for scheme, sol in complete_schemes.items():
+        assert sol.status in SUCCESS, scheme
+        assert sol.options.mesh is not None
+        assert sol.t_final == pytest.approx(reference, rel=5e-3), scheme
+
+
+def test_complete_model_replays_land_on_adapted_meshes(complete_schemes):
+    # measured: LGR -5.8e-6, HS 9.1e-5, trapezoidal 8.6e-4 rad (uniform: 2.0e-3, 8.8e-3, 8.6e-3)
+    bounds = {"lgr": 1e-4, "hermite-simpson": 3e-4, "trapezoidal": 2e-3}
+    for scheme, sol in complete_schemes.items():
+        assert abs(replay(sol).final_angle_error) < bounds[scheme], scheme
+
+
+def test_adapted_mesh_survives_save_and_load(complete_schemes, tmp_path):
+    sol = complete_schemes["lgr"]
+    path = tmp_path / "sol.npz"
+    sol.save(str(path))
+    back = Solution.load(str(path))
+    assert back.options.mesh == pytest.approx(sol.options.mesh, rel=1e-15)
+    t = np.linspace(0.0, sol.t_final, 37)
+    assert np.allclose(back.evaluate(t), sol.evaluate(t), rtol=1e-12, atol=1e-12)
