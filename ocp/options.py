@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 
 SCHEMES = ("lgr", "hermite-simpson", "trapezoidal")
+CONTINUATION_FROM = 150
+"""Smallest ``n_intervals`` solved by mesh continuation (see ``CollocationOptions.continuation``)."""
 ORDERS = {"hermite-simpson": 4, "trapezoidal": 2}
 """Declared orders of accuracy; LGR of degree d has order 2d − 1 (Radau IIA)."""
 
@@ -54,6 +56,18 @@ class CollocationOptions:
     """Expand the MX transcription to SX before IPOPT: costs 0.2–1.4 s of set-up (N = 50–200) and halves the
     time per iteration; measured, the sum is smaller for N ≥ 50 on the complete model, about equal on the
     minimal one."""
+    lbfgs_history: int = 3
+    """L-BFGS memory (IPOPT's ``limited_memory_max_history``). Measured against IPOPT's default 6 on
+    minimum-time extension (4 models, 3 schemes, N = 50–200): 3 was faster in most settings (complete LGR
+    N = 200: 139 against 211 iterations, 2.5 against 3.9 s), slower in a few (reduced LGR N = 200: 3.9 against
+    3.1 s); 20 was slower everywhere but on one mesh."""
+    continuation: bool = True
+    """Mesh continuation for fine meshes: when ``n_intervals ≥ 150`` and the guess is a simulation, first solve on
+    ``n_intervals // 4`` intervals, then warm-start the fine mesh (adapted to the coarse solution's control)
+    with ``μ₀ = 1e-5`` and bound push 1e-5. The reported iterations and times are the sum of both stages.
+    Measured at N = 200 (LGR): minimal 0.23 s (73 iterations) against 1.7 s (256), complete 0.78 s (108)
+    against 2.5 s (139), ``T`` the same to 5e-5 relative. At N = 100 from 25 it lost (minimal 0.30 against
+    0.13 s and a second build), hence the threshold."""
     acceptable_tol: float = 1e-3
     acceptable_obj_change_tol: float = 1e-7
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the
@@ -84,8 +98,16 @@ class CollocationOptions:
                     f"got {fr.size} values (min {fr.min() if fr.size else float('nan'):g})"
                 )
             object.__setattr__(self, "mesh", tuple(float(v) for v in fr / fr.sum()))
+        if not isinstance(self.lbfgs_history, int) or self.lbfgs_history < 1:
+            raise ValueError(f"CollocationOptions.lbfgs_history must be an integer >= 1, got {self.lbfgs_history!r}")
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ValueError(f"CollocationOptions.max_iter must be an integer >= 1, got {self.max_iter!r}")
+
+    def coarse_intervals(self) -> int | None:
+        """Intervals of the continuation's coarse stage, or ``None`` when ``continuation`` does not apply."""
+        if not self.continuation or self.n_intervals < CONTINUATION_FROM:
+            return None
+        return self.n_intervals // 4
 
     def mesh_fractions(self) -> np.ndarray:
         """Interval lengths as fractions of ``T`` (sum 1), geometric from first to last by ``mesh_grading``."""
@@ -108,6 +130,7 @@ class CollocationOptions:
             "linear_solver": self.linear_solver,
             "mu_strategy": self.mu_strategy,
             "hessian_approximation": self.hessian,
+            "limited_memory_max_history": self.lbfgs_history,
             "acceptable_tol": self.acceptable_tol,
             "acceptable_obj_change_tol": self.acceptable_obj_change_tol,
             "acceptable_iter": self.acceptable_iter,

@@ -90,6 +90,10 @@ def mesh_for(
     return replace(options, mesh=fr), run
 
 
+WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5))
+"""IPOPT settings of the continuation's fine stage: start near the central path of the coarse solution."""
+
+
 def solve(
     problem: OcpProblem,
     options: CollocationOptions | None = None,
@@ -101,8 +105,39 @@ def solve(
     (a :class:`dynamics.Control`), ``"linear"``, or a previous :class:`Solution` (warm start). Raises
     :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does not return an optimal point; the last
     iterate is attached as ``error.iterate``.
+
+    Fine meshes are solved by continuation (``CollocationOptions.continuation``): a coarse solve, then the
+    fine one warm-started from it; if the coarse stage fails, the fine mesh is solved directly from the guess.
     """
     options = options or CollocationOptions()
+    coarse_n = options.coarse_intervals()
+    if coarse_n is None or not (guess is None or guess == "simulation" or isinstance(guess, Control)):
+        return _solve_once(problem, options, guess)
+    started = time.perf_counter()
+    try:
+        coarse = _solve_once(problem, replace(options, n_intervals=coarse_n, continuation=False, mesh=None), guess)
+    except SolveFailed:
+        return _solve_once(problem, replace(options, continuation=False), guess)
+    fine_options = replace(options, continuation=False, ipopt_extra=WARM_IPOPT + tuple(options.ipopt_extra))
+    try:
+        fine = _solve_once(problem, fine_options, coarse)
+    except SolveFailed as exc:
+        direct = _solve_once(problem, replace(options, continuation=False), guess)
+        return replace(direct, guess=f"{direct.guess} (continuation's warm-started stage failed: {exc.status})")
+    total = time.perf_counter() - started
+    return replace(
+        fine,
+        iterations=coarse.iterations + fine.iterations,
+        wall_time_s=coarse.wall_time_s + fine.wall_time_s,
+        build_time_s=total - coarse.wall_time_s - fine.wall_time_s,
+        guess=(
+            f"continuation: N={coarse_n} from {coarse.guess} ({coarse.iterations} it, {coarse.wall_time_s:.2f} s), "
+            f"then N={options.n_intervals} ({fine.iterations} it, {fine.wall_time_s:.2f} s)"
+        ),
+    )
+
+
+def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:
     started = time.perf_counter()
     options, run = mesh_for(problem, options, guess)
     trans = transcribe(problem, options)

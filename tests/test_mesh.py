@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -106,3 +109,44 @@ def test_adapted_mesh_survives_save_and_load(complete_schemes, tmp_path):
     assert back.options.mesh == pytest.approx(sol.options.mesh, rel=1e-15)
     t = np.linspace(0.0, sol.t_final, 37)
     assert np.allclose(back.evaluate(t), sol.evaluate(t), rtol=1e-12, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def minimal_fine():
+    problem = min_time_extension("minimal")
+    options = CollocationOptions(n_intervals=200, print_level=0)
+    return problem, options, solve(problem, options)
+
+
+def test_continuation_solves_fine_meshes_from_a_coarse_one(minimal_fine):
+    problem, options, sol = minimal_fine
+    assert options.coarse_intervals() == 50
+    assert sol.guess.startswith("continuation: N=50")
+    assert sol.status in SUCCESS and sol.n_intervals == 200
+    direct = solve(problem, replace(options, continuation=False))
+    # measured: 0.2560700 both ways (73 against 256 iterations)
+    assert sol.t_final == pytest.approx(direct.t_final, rel=1e-4)
+    assert abs(replay(sol).final_angle_error) < 5e-5  # measured 8.7e-6
+
+
+def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine, monkeypatch):
+    problem, options, _ = minimal_fine
+    S = importlib.import_module("ocp.solve")  # the module (the package exports the function as ocp.solve)
+
+    real = S._solve_once
+
+    def failing_coarse(problem, opts, guess):
+        if opts.n_intervals == 40:  # the coarse stage of N = 160
+            raise S.SolveFailed("coarse failed", "Maximum_Iterations_Exceeded", 3)
+        return real(problem, opts, guess)
+
+    monkeypatch.setattr(S, "_solve_once", failing_coarse)
+    sol = S.solve(problem, replace(options, n_intervals=160))
+    assert sol.guess.startswith("simulation") and sol.status in SUCCESS
+    assert sol.t_final == pytest.approx(0.25607, rel=2e-4)
+
+
+def test_no_continuation_below_the_threshold_or_when_off():
+    assert CollocationOptions(n_intervals=100).coarse_intervals() is None
+    assert CollocationOptions(n_intervals=400, continuation=False).coarse_intervals() is None
+    assert CollocationOptions(n_intervals=400).coarse_intervals() == 100
