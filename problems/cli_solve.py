@@ -40,6 +40,10 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--degree", type=int, default=3, help="LGR degree (1-9)")
     p.add_argument("--hessian", default="limited-memory", choices=("exact", "limited-memory"))
     p.add_argument("--grading", type=float, default=None, help="first/last interval length ratio (default per problem)")
+    p.add_argument("--uniform-mesh", action="store_true", help="equal intervals instead of a mesh adapted to the guess")
+    p.add_argument(
+        "--no-continuation", action="store_true", help="solve N >= 150 directly, not from a coarse N/4 solve"
+    )
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--tol", type=float, default=1e-8)
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
@@ -81,6 +85,8 @@ def _options(args: argparse.Namespace, grading: float) -> CollocationOptions:
             max_iter=args.max_iter,
             print_level=0 if args.quiet else 5,
             mesh_grading=grading if args.grading is None else args.grading,
+            adapt_mesh=not args.uniform_mesh,
+            continuation=not args.no_continuation,
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None

@@ -18,6 +18,11 @@ def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[st
         "degree": solution.options.degree if solution.options.scheme == "lgr" else None,
         "nodes": solution.n_intervals,
         "mesh_grading": solution.options.mesh_grading,
+        "mesh": "adapted"
+        if solution.options.mesh is not None
+        else ("uniform" if solution.options.mesh_grading == 1.0 else "graded"),
+        "shortest_interval_s": float(min(solution.options.mesh_fractions()) * solution.t_final),
+        "longest_interval_s": float(max(solution.options.mesh_fractions()) * solution.t_final),
         "hessian": solution.options.hessian,
         "success": solution.success,
         "status": solution.status,
