@@ -19,9 +19,10 @@ The tools:
   iterations and seconds are included in ours).
 * ``rockit``: ``Ocp(T=FreeTime(0.3))`` with ``DirectCollocation(N=N, M=1, degree=3, scheme="radau")`` -- the same
   Radau IIA collocation as ours -- whose ODE is our own ``dynamics.ode_function(model, MIN_TIME_SMOOTHING)`` (the
-  problem's smoothing) called on rockit's state vector (so the same smoothed model by construction; checked at start-up against ``F``), the same
-  state scales as ours (rockit's ``state(scale=...)``), piecewise-constant control, IPOPT with ``expand: True``
-  and L-BFGS like ours (``rockit-exact`` in ``--tools`` adds a run with rockit's default exact Hessian).
+  problem's smoothing) called on rockit's state vector (so the same smoothed model by construction; checked at
+  start-up against ``F``), the same state scales as ours (rockit's ``state(scale=...)``), piecewise-constant
+  control, IPOPT with ``expand: True`` and L-BFGS like ours (``rockit-exact`` in ``--tools`` adds a run with
+  rockit's default exact Hessian).
 * ``opty``: our smoothed minimal and complete models re-written in SymPy below, backward Euler on ``N + 1``
   nodes, a free node interval ``h`` (``T = N·h``), IPOPT through cyipopt (L-BFGS; opty has no exact Hessian).
   The SymPy models are checked against ``ode_function(model, MIN_TIME_SMOOTHING)`` before use (random states and
