@@ -18,14 +18,14 @@ The tools:
   trajectory; the peers' meshes are uniform), and for ``N ≥ 150`` the mesh continuation from ``N/4`` (its
   iterations and seconds are included in ours).
 * ``rockit``: ``Ocp(T=FreeTime(0.3))`` with ``DirectCollocation(N=N, M=1, degree=3, scheme="radau")`` -- the same
-  Radau IIA collocation as ours -- whose ODE is our own ``dynamics.ode_function(model, MIN_TIME_SMOOTHING)`` (the
-  problem's smoothing) called on rockit's state vector (so the same smoothed model by construction; checked at
+  Radau IIA collocation as ours -- whose ODE is our own ``dynamics.ode_function(model, s)`` with ``s``
+  the problem's smoothing called on rockit's state vector (so the same smoothed model by construction; checked at
   start-up against ``F``), the same state scales as ours (rockit's ``state(scale=...)``), piecewise-constant
   control, IPOPT with ``expand: True`` and L-BFGS like ours (``rockit-exact`` in ``--tools`` adds a run with
   rockit's default exact Hessian).
 * ``opty``: our smoothed minimal and complete models re-written in SymPy below, backward Euler on ``N + 1``
   nodes, a free node interval ``h`` (``T = N·h``), IPOPT through cyipopt (L-BFGS; opty has no exact Hessian).
-  The SymPy models are checked against ``ode_function(model, MIN_TIME_SMOOTHING)`` before use (random states and
+  The SymPy models are checked against ``ode_function(model, s)`` before use (random states and
   states inside every smoothing window, relative error < 1e-9), and opty's compiled constraint function is
   checked against backward-Euler residuals of ``F``; a model that disagrees is not benchmarked.
 
@@ -72,7 +72,7 @@ from dynamics.simulate import STATE_SCALE
 from ocp import CollocationOptions, SolveFailed, replay, solve, transcribe
 from ocp.atomic import write_atomic
 from ocp.guess import Guess, simulation_guess
-from problems.min_time import MIN_TIME_SMOOTHING, min_time_extension
+from problems.min_time import min_time_extension, min_time_smoothing
 
 TOOLS = ("ours", "rockit", "opty", "rockit-exact")
 DEFAULT_TOOLS = ("ours", "rockit", "opty")
@@ -201,7 +201,7 @@ def run_rockit(case: Case, repeats: int, hessian: str) -> Row:
     name = "rockit" if hessian == "limited-memory" else "rockit-exact"
     row = Row(name, case.model_name, case.N, "radau-3")
     model, p, prob, g = MODELS[case.model_name], KneeParameters(), case.problem, case.guess
-    F = ode_function(model, MIN_TIME_SMOOTHING)
+    F = ode_function(model, prob.smoothing)
     started = time.perf_counter()
     ocp = Ocp(T=FreeTime(0.3))
     xs = [ocp.state(scale=STATE_SCALE[s]) for s in model.state_names]
@@ -377,7 +377,7 @@ SYMPY_MODELS: dict[str, Callable[..., list[Any]]] = {"minimal": sympy_minimal, "
 
 def check_states(model_name: str, rng: np.random.Generator) -> list[tuple[np.ndarray, float]]:
     """About 20 random states plus states inside each smoothing window of the model, with an input each."""
-    model, p, s = MODELS[model_name], KneeParameters(), MIN_TIME_SMOOTHING
+    model, p, s = MODELS[model_name], KneeParameters(), min_time_smoothing(model_name)
     fo = outputs_function(model, s)
     names = list(fo.name_out())
     out: list[tuple[np.ndarray, float]] = []
@@ -437,11 +437,11 @@ def check_states(model_name: str, rng: np.random.Generator) -> list[tuple[np.nda
 
 
 def verify_sympy_model(model_name: str) -> tuple[float, int]:
-    """Largest relative difference of the SymPy model from ``ode_function(model, MIN_TIME_SMOOTHING)``.
+    """Largest relative difference of the SymPy model from ``ode_function(model, s)`` (the problem's smoothing).
 
     Raises if it exceeds the tolerance."""
     sm = _sympy()
-    model, p, s = MODELS[model_name], KneeParameters(), MIN_TIME_SMOOTHING
+    model, p, s = MODELS[model_name], KneeParameters(), min_time_smoothing(model_name)
     xs = sm.symbols(f"x0:{model.n_states}", real=True)
     n = sm.Symbol("n", real=True)
     f_sym = sm.lambdify([xs, n], SYMPY_MODELS[model_name](list(xs), n, p, s), "numpy")
@@ -488,7 +488,7 @@ def run_opty(case: Case, repeats: int) -> Row:
 
     _patch_opty_printer()
     row = Row("opty", case.model_name, case.N, "backward-euler")
-    model, p, s, N, g = MODELS[case.model_name], KneeParameters(), MIN_TIME_SMOOTHING, case.N, case.guess
+    model, p, s, N, g = MODELS[case.model_name], KneeParameters(), case.problem.smoothing, case.N, case.guess
     started = time.perf_counter()
     t = sm.Symbol("t", real=True)
     h = sm.Symbol("h", positive=True)
@@ -563,7 +563,7 @@ def check_opty_constraints(prob: Any, model: Any, N: int) -> None:
     U = rng.uniform(0, 1, N + 1)
     h = 0.3 / N
     con = np.asarray(prob.con(np.concatenate([X.ravel(), U, [h]])))[: ns * N].reshape(ns, N)
-    F = ode_function(model, MIN_TIME_SMOOTHING).map(N)
+    F = ode_function(model, min_time_smoothing(model.name)).map(N)
     ref = (X[:, 1:] - X[:, :-1]) / h - np.asarray(
         F(X[:, 1:], U[1:].reshape(1, -1), np.tile(KneeParameters().vector(), (N, 1)).T)
     )
@@ -760,7 +760,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             opty_models.add(model)
             print(
-                f"opty: SymPy {model} model matches ode_function(model, MIN_TIME_SMOOTHING) at {count} states "
+                f"opty: SymPy {model} model matches ode_function(model, its smoothing) at {count} states "
                 f"(largest relative difference {worst:.1e})"
             )
 

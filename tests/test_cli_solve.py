@@ -1,0 +1,38 @@
+"""``kneeocp solve``, in-process through ``problems.cli.main``: the mesh flags and what the JSON says of them."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ocp.solve import SUCCESS
+from problems.cli import main
+
+
+def _solve(tmp_path: Path, *flags: str) -> dict:
+    out = tmp_path / "sol.json"
+    code = main(["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--json", str(out), *flags])
+    assert code == 0
+    return json.loads(out.read_text())
+
+
+def test_default_mesh_is_adapted(tmp_path: Path) -> None:
+    data = _solve(tmp_path)
+    assert data["status"] in SUCCESS and data["mesh"] == "adapted"
+    # the onset of activation (tau_act = 1.2 ms) gets the shortest intervals: measured 0.9 ms against 30 ms
+    assert data["shortest_interval_s"] < 0.2 * data["longest_interval_s"]
+    assert data["final_time"] == pytest.approx(0.2561, rel=3e-3)  # measured 0.25625 at N = 20
+
+
+def test_uniform_mesh_flag(tmp_path: Path) -> None:
+    data = _solve(tmp_path, "--uniform-mesh")
+    assert data["mesh"] == "uniform"
+    assert data["shortest_interval_s"] == pytest.approx(data["longest_interval_s"], rel=1e-9)
+    assert data["shortest_interval_s"] == pytest.approx(data["final_time"] / 20, rel=1e-9)
+
+
+def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["solve", "min-time", "--nodes", "1"]) == 2
+    assert "must be >= 2" in capsys.readouterr().err
