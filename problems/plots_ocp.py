@@ -60,7 +60,9 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
     if report is not None:
         ax.semilogy(report.t, np.abs(report.replay_states[0] - report.optimum_states[0]) + 1e-16, lw=1.2)
         ax.set_ylabel("|φ replay − φ opt| [rad]")
-    ax.set_xlabel("t [s]")
+    # the mesh: one tick per interval boundary along the bottom edge (adapted meshes crowd where the dynamics are fast)
+    ax.plot(solution.t, np.zeros_like(solution.t), "|", color="0.4", ms=8, transform=ax.get_xaxis_transform())
+    ax.set_xlabel(f"t [s]   (ticks: the {solution.n_intervals} mesh intervals)")
     ax.grid(alpha=0.3)
     return save_figure(fig, path)
 
