@@ -67,7 +67,8 @@ class CollocationOptions:
     with ``μ₀ = 1e-5`` and bound push 1e-5. The reported iterations and times are the sum of both stages.
     Measured at N = 200 (LGR): minimal 0.23 s (73 iterations) against 1.7 s (256), complete 0.78 s (108)
     against 2.5 s (139), ``T`` the same to 5e-5 relative. At N = 100 from 25 it lost (minimal 0.30 against
-    0.13 s and a second build), hence the threshold."""
+    0.13 s and a second build), hence the threshold. Not with ``hessian="exact"``: its warm-started fine stage
+    took 351 iterations (7.8 s) on the complete model at N = 200, against 208 (4.4 s) solved directly."""
     acceptable_tol: float = 1e-3
     acceptable_obj_change_tol: float = 1e-7
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the
@@ -105,7 +106,7 @@ class CollocationOptions:
 
     def coarse_intervals(self) -> int | None:
         """Intervals of the continuation's coarse stage, or ``None`` when ``continuation`` does not apply."""
-        if not self.continuation or self.n_intervals < CONTINUATION_FROM:
+        if not self.continuation or self.n_intervals < CONTINUATION_FROM or self.hessian == "exact":
             return None
         return self.n_intervals // 4
 

@@ -150,3 +150,4 @@ def test_no_continuation_below_the_threshold_or_when_off():
     assert CollocationOptions(n_intervals=100).coarse_intervals() is None
     assert CollocationOptions(n_intervals=400, continuation=False).coarse_intervals() is None
     assert CollocationOptions(n_intervals=400).coarse_intervals() == 100
+    assert CollocationOptions(n_intervals=400, hessian="exact").coarse_intervals() is None
