@@ -109,10 +109,6 @@ class Transcription:
     time_scale: float
     g_blocks: dict[str, slice]
     objective_scale: float
-    parameters: np.ndarray
-    """Values of the NLP's parameter vector ``p``: the model parameters, the mesh fractions, the time scale."""
-    structure: tuple[Any, ...]
-    """Everything that shapes the NLP's expression graph (not its numbers): equal structures share a solver."""
 
     @property
     def n_intervals(self) -> int:
@@ -226,12 +222,7 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
     f = ode_function(model, problem.smoothing)
     fo = outputs_function(model, problem.smoothing)
     out_names = list(OUTPUT_UNITS)
-    # the numbers that may change between problems of one structure are NLP parameters, not constants:
-    # model parameters p, mesh fractions φ_k and the time scale, so one solver serves them all
-    p_values = np.asarray(problem.params.vector(), dtype=float)
-    p = ca.MX.sym("params", p_values.size)
-    FR = ca.MX.sym("fractions", N)
-    TS = ca.MX.sym("time_scale")
+    p = ca.DM(problem.params.vector())
     scale = np.array([STATE_SCALE[s] for s in model.state_names])
     x_lo, x_hi = _state_bounds(problem)
     x0 = problem.initial_state()
@@ -271,12 +262,12 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
         assert isinstance(ft, FreeTime)
         time_scale = ft.guess
         # w[step_index[k]] = T_k/time_scale ≈ 1 (one copy of T per interval), h_k = φ_k·T_k
-        steps = w[step_index].T * (TS * FR.T)
+        steps = w[step_index].T * ca.DM(time_scale * frac).T
         lbx[step_index], ubx[step_index] = ft.lower / time_scale, ft.upper / time_scale
         g_link = w[step_index[1:]] - w[step_index[:-1]]
     else:
         time_scale = float(problem.final_time)
-        steps = TS * FR.T
+        steps = ca.DM(time_scale * frac).T
         g_link = ca.MX(0, 1)
     T = ca.sum2(steps)
 
@@ -335,21 +326,20 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
 
     if isinstance(obj, MinimizeFinalTime):
         objective_scale = time_scale
-        J = T / TS
+        J = T / objective_scale
     elif isinstance(obj, MaximizeFinalOutput):
         objective_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj.name, "-"), 1.0)
         final = quantity(end_outputs, x_end, obj.name)
         J = -(final - obj.time_weight * T) / objective_scale
     else:
         assert isinstance(obj, MaximizeIntegral) and obj_name is not None
-        output_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj_name, "-"), 1.0)
-        objective_scale = output_scale * time_scale
+        objective_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj_name, "-"), 1.0) * time_scale
         qcols = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
         qks = np.repeat(np.arange(N), m + 1)
         qvals = evaluate(fo, qcols, qks) if obj_name not in model.state_names else []
         L = quantity(qvals, Xall[:, qcols.tolist()], obj_name)
         weights = ca.repmat(ca.DM(sch.quadrature).T, 1, N) * steps[:, qks.tolist()]
-        J = -ca.sum2(L * weights) / (output_scale * TS)
+        J = -ca.sum2(L * weights) / objective_scale
 
     if options.control_regularization > 0:
         dn = U[:, 1:] - U[:, :-1]
@@ -369,7 +359,7 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
         problem=problem,
         options=options,
         scheme=sch,
-        nlp={"x": w, "f": J, "g": g, "p": ca.vertcat(p, FR, TS)},
+        nlp={"x": w, "f": J, "g": g},
         lbx=lbx,
         ubx=ubx,
         lbg=lbg,
@@ -381,33 +371,4 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
         time_scale=time_scale,
         g_blocks=blocks,
         objective_scale=objective_scale,
-        parameters=np.concatenate([p_values, frac, [time_scale]]),
-        structure=_structure(problem, options, path_names),
-    )
-
-
-def _structure(problem: OcpProblem, options: CollocationOptions, path_names: list[str]) -> tuple[Any, ...]:
-    """The key of the NLP's shape: what enters its expression graph other than through ``p`` and the bounds.
-
-    Model and smoothing, scheme, degree and ``N``, free or fixed time, the objective (kind, quantity, time
-    weight), which terminal conditions and path bounds act on outputs (their values are bounds on ``g``), the
-    regulariser and the solver options. Parameter values, mesh fractions, time scale, initial state and all
-    bound values are numbers outside the graph.
-    """
-    obj = problem.objective
-    return (
-        problem.model.name,
-        tuple(sorted(vars(problem.smoothing).items())),
-        options.scheme,
-        options.degree if options.scheme == "lgr" else None,
-        options.n_intervals,
-        problem.free_time,
-        type(obj).__name__,
-        getattr(obj, "name", None),
-        getattr(obj, "time_weight", None),
-        tuple(k for k in problem.terminal if k not in problem.model.state_names),
-        tuple(path_names),
-        options.control_regularization,
-        options.expand,
-        tuple(sorted((k, repr(v)) for k, v in options.ipopt_options().items())),
     )

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from dataclasses import replace
 from typing import Any
 
@@ -91,35 +90,6 @@ def mesh_for(
     return replace(options, mesh=fr), run
 
 
-SOLVER_CACHE_SIZE = 32
-"""Solvers kept per process, by NLP structure (:attr:`Transcription.structure`)."""
-_solvers: OrderedDict[tuple[Any, ...], ca.Function] = OrderedDict()
-
-
-def _solver(trans: Transcription) -> ca.Function:
-    """IPOPT on ``trans.nlp``, built once per structure and process (most recently used kept).
-
-    Building (SX expansion, Jacobian, IPOPT's set-up) costs 0.2–1.5 s at N = 50–200; problems that differ only in
-    parameter values, mesh fractions, time scale, initial state or bounds reuse the built solver.
-    """
-    key = trans.structure
-    solver = _solvers.get(key)
-    if solver is None:
-        options = trans.options
-        solver = ca.nlpsol(
-            "knee_ocp",
-            "ipopt",
-            trans.nlp,
-            {"ipopt": options.ipopt_options(), "print_time": False, "error_on_fail": False, "expand": options.expand},
-        )
-        _solvers[key] = solver
-        while len(_solvers) > SOLVER_CACHE_SIZE:
-            _solvers.popitem(last=False)
-    else:
-        _solvers.move_to_end(key)
-    return solver
-
-
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5))
 """IPOPT settings of the continuation's fine stage: start near the central path of the coarse solution."""
 
@@ -173,10 +143,15 @@ def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) ->
     trans = transcribe(problem, options)
     g0 = initial_guess(trans, guess, run)
     w0 = trans.pack(g0.X, g0.U, g0.T)
-    solver = _solver(trans)
+    solver = ca.nlpsol(
+        "knee_ocp",
+        "ipopt",
+        trans.nlp,
+        {"ipopt": options.ipopt_options(), "print_time": False, "error_on_fail": False, "expand": options.expand},
+    )
     build = time.perf_counter() - started
     t0 = time.perf_counter()
-    res = solver(x0=w0, p=trans.parameters, lbx=trans.lbx, ubx=trans.ubx, lbg=trans.lbg, ubg=trans.ubg)
+    res = solver(x0=w0, lbx=trans.lbx, ubx=trans.ubx, lbg=trans.lbg, ubg=trans.ubg)
     wall = time.perf_counter() - t0
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))

@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dynamics import KneeParameters
 from ocp import CollocationOptions, replay, solve
 from ocp import mesh as M
 from ocp.guess import guess_run
@@ -152,35 +151,3 @@ def test_no_continuation_below_the_threshold_or_when_off():
     assert CollocationOptions(n_intervals=400, continuation=False).coarse_intervals() is None
     assert CollocationOptions(n_intervals=400).coarse_intervals() == 100
     assert CollocationOptions(n_intervals=400, hessian="exact").coarse_intervals() is None
-
-
-def test_cached_solver_takes_new_parameters_mesh_and_time_scale():
-    # a solver built for one problem, reused for another with other parameters (hence another adapted mesh,
-    # another guess T): the result must equal a solve with a freshly built solver
-    S = importlib.import_module("ocp.solve")
-    options = CollocationOptions(n_intervals=30, print_level=0)
-    S._solvers.clear()
-    solve(min_time_extension("minimal", KneeParameters(Bm=250.0)), options)
-    assert len(S._solvers) == 1
-    reused = solve(min_time_extension("minimal", KneeParameters(Bm=600.0)), options)
-    assert len(S._solvers) == 1, "same structure, one solver"
-    S._solvers.clear()
-    fresh = solve(min_time_extension("minimal", KneeParameters(Bm=600.0)), options)
-    assert reused.options.mesh == fresh.options.mesh
-    assert reused.t_final == pytest.approx(fresh.t_final, rel=1e-12)
-    assert reused.iterations == fresh.iterations
-    assert fresh.t_final > 0.278  # more parallel damping, slower (measured 0.2810 s; 0.2556 s at Bm = 250)
-
-
-def test_structures_that_differ_get_their_own_solver():
-    S = importlib.import_module("ocp.solve")
-    S._solvers.clear()
-    problem = min_time_extension("minimal")
-    for options in (
-        CollocationOptions(n_intervals=20, print_level=0),
-        CollocationOptions(n_intervals=21, print_level=0),
-        CollocationOptions(n_intervals=20, scheme="trapezoidal", print_level=0),
-        CollocationOptions(n_intervals=20, print_level=0, control_regularization=1e-5),
-    ):
-        solve(problem, options)
-    assert len(S._solvers) == 4
