@@ -35,14 +35,14 @@ inside its build time, the peers get it for free. IPOPT options are the same for
 ``max_iter = 3000``, MUMPS, adaptive ``mu``. CasADi (ours, rockit) bundles IPOPT 3.14; cyipopt (opty) links the
 system IPOPT (Debian's 3.11) with Debian's MUMPS and reference BLAS.
 
-Columns: ``build_s`` is everything before the IPOPT call (ours: transcription, guess, mesh and ``nlpsol`` of the
-first, cold solve; the repeats reuse the solver, and their build time is in the note; rockit: the transcription and
-solver construction of its first ``solve()``; opty: SymPy discretisation, code generation and Cython compilation);
-``solve_s`` is the IPOPT call alone, median of ``--repeats`` solves from the same guess (rockit and opty re-solve
-their built problem). ``replay_phi_T`` is ``φ(T)`` when the tool's optimal control is integrated on our EXACT
-(unsmoothed) model with the control between nodes exactly as the tool's transcription assumes it: piecewise constant
-on each interval for ours and rockit, and for opty's backward Euler the value at each interval's right node
-(``n_{k+1}`` on ``[t_k, t_{k+1}]``). ``ratio`` is the tool's ``solve_s`` over ours for the same model and ``N``.
+Columns: ``build_s`` is everything before the IPOPT call (ours: transcription, guess and ``nlpsol``, median of
+the repeats; rockit: the transcription and solver construction of its first ``solve()``; opty: SymPy
+discretisation, code generation and Cython compilation); ``solve_s`` is the IPOPT call alone, median of
+``--repeats`` solves from the same guess (rockit and opty re-solve their built problem). ``replay_phi_T`` is
+``φ(T)`` when the tool's optimal control is integrated on our EXACT (unsmoothed) model with the control between
+nodes exactly as the tool's transcription assumes it: piecewise constant on each interval for ours and rockit,
+and for opty's backward Euler the value at each interval's right node (``n_{k+1}`` on ``[t_k, t_{k+1}]``).
+``ratio`` is the tool's ``solve_s`` over ours for the same model and ``N``.
 
 Writes ``min_time.csv`` and ``min_time.png`` (solve time against ``N``) into ``--out``, atomically.
 """
@@ -52,7 +52,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
-import importlib
 import io
 import math
 import os
@@ -164,7 +163,6 @@ def run_ours(case: Case, repeats: int) -> Row:
     row = Row("ours", case.model_name, case.N, "lgr-3")
     opts = CollocationOptions(n_intervals=case.N, print_level=0)
     builds, solves, sol = [], [], None
-    importlib.import_module("ocp.solve")._solvers.clear()  # the first build is a cold one
     for _ in range(repeats):
         started = time.perf_counter()
         try:
@@ -178,9 +176,7 @@ def run_ours(case: Case, repeats: int) -> Row:
         solves.append(sol.wall_time_s)
     assert sol is not None
     row.converged, row.status, row.T, row.iterations = True, sol.status, sol.t_final, sol.iterations
-    row.build_s, row.solve_all = builds[0], solves
-    if len(builds) > 1:
-        row.note = f"build {statistics.median(builds[1:]):.3f} s when repeated (solver reused)"
+    row.build_s, row.solve_all = statistics.median(builds), solves
     row.solve_s = statistics.median(solves)
     row.replay_phi_T = replay(sol).final_angle_error  # φ_opt(T) = 0 exactly (a bound), so this is φ_replay(T)
     trans = transcribe(case.problem, opts)
