@@ -107,7 +107,10 @@ def solve(
     iterate is attached as ``error.iterate``.
 
     Fine meshes are solved by continuation (``CollocationOptions.continuation``): a coarse solve, then the
-    fine one warm-started from it; if the coarse stage fails, the fine mesh is solved directly from the guess.
+    fine one warm-started from it. If the coarse stage fails, the fine mesh is solved directly from the guess; if
+    the fine stage fails or ends more than 0.5 % worse than the coarse one (a warm start that wandered off, seen
+    on the complete model), the fine mesh is also solved directly and the better optimum kept. The reported
+    iterations and times are those of every stage run.
     """
     options = options or CollocationOptions()
     coarse_n = options.coarse_intervals()
@@ -124,17 +127,48 @@ def solve(
     except SolveFailed as exc:
         direct = _solve_once(problem, replace(options, continuation=False), guess)
         return replace(direct, guess=f"{direct.guess} (continuation's warm-started stage failed: {exc.status})")
-    total = time.perf_counter() - started
-    return replace(
-        fine,
-        iterations=coarse.iterations + fine.iterations,
-        wall_time_s=coarse.wall_time_s + fine.wall_time_s,
-        build_time_s=total - coarse.wall_time_s - fine.wall_time_s,
-        guess=(
-            f"continuation: N={coarse_n} from {coarse.guess} ({coarse.iterations} it, {coarse.wall_time_s:.2f} s), "
-            f"then N={options.n_intervals} ({fine.iterations} it, {fine.wall_time_s:.2f} s)"
-        ),
+    stages = [coarse, fine]
+    note = (
+        f"continuation: N={coarse_n} from {coarse.guess} ({coarse.iterations} it, {coarse.wall_time_s:.2f} s), "
+        f"then N={options.n_intervals} ({fine.iterations} it, {fine.wall_time_s:.2f} s)"
     )
+    best = fine
+    if _loss(fine, coarse) > CONTINUATION_TOLERANCE:
+        # the warm-started stage wandered off into a worse optimum than the coarse mesh's: solve directly too
+        try:
+            direct = _solve_once(problem, replace(options, continuation=False), guess)
+        except SolveFailed as exc:
+            note += f"; {_loss(fine, coarse):.1%} worse than the coarse stage, the direct solve failed ({exc.status})"
+        else:
+            stages.append(direct)
+            note += (
+                f"; {_loss(fine, coarse):.1%} worse than the coarse stage, so also solved directly "
+                f"({direct.iterations} it, {direct.wall_time_s:.2f} s, objective {direct.objective:.6g}"
+            )
+            if _loss(direct, fine) < 0:
+                best = direct
+                note += ", kept)"
+            else:
+                note += ", not better)"
+    total = time.perf_counter() - started
+    solve_s = sum(st.wall_time_s for st in stages)
+    return replace(
+        best,
+        iterations=sum(st.iterations for st in stages),
+        wall_time_s=solve_s,
+        build_time_s=total - solve_s,
+        guess=note,
+    )
+
+
+CONTINUATION_TOLERANCE = 5e-3
+"""Relative loss of the fine stage against the coarse one above which the fine mesh is also solved directly."""
+
+
+def _loss(solution: Solution, reference: Solution) -> float:
+    """How much worse ``solution``'s objective is than ``reference``'s, relative (negative: better)."""
+    sign = 1.0 if isinstance(solution.problem.objective, MinimizeFinalTime) else -1.0
+    return sign * (solution.objective - reference.objective) / max(abs(reference.objective), 1e-12)
 
 
 def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:

@@ -151,3 +151,20 @@ def test_no_continuation_below_the_threshold_or_when_off():
     assert CollocationOptions(n_intervals=400, continuation=False).coarse_intervals() is None
     assert CollocationOptions(n_intervals=400).coarse_intervals() == 100
     assert CollocationOptions(n_intervals=400, hessian="exact").coarse_intervals() is None
+
+
+def test_continuation_solves_directly_when_the_fine_stage_is_worse(minimal_fine, monkeypatch):
+    problem, options, reference = minimal_fine
+    S = importlib.import_module("ocp.solve")
+    real = S._solve_once
+
+    def wandering_fine_stage(problem, opts, guess):
+        sol = real(problem, opts, guess)
+        if isinstance(guess, S.Solution):  # the warm-started stage: pretend it ended 2 % worse
+            return replace(sol, objective=sol.objective * 1.02, t_final=sol.t_final * 1.02)
+        return sol
+
+    monkeypatch.setattr(S, "_solve_once", wandering_fine_stage)
+    sol = S.solve(problem, replace(options, n_intervals=160))
+    assert "2.0% worse than the coarse stage, so also solved directly" in sol.guess and sol.guess.endswith("kept)")
+    assert sol.t_final == pytest.approx(reference.t_final, rel=2e-4)
