@@ -24,6 +24,13 @@ if TYPE_CHECKING:
     from .solution import Solution
 
 
+REACH_TOL = 1e-4
+"""[rad] A target angle that no full-activation burst of up to 0.6 s brings the leg within this of is
+unreachable (a clear error). The guess' own burst stops within 1e-3 rad, and that tolerance once decided
+reachability too: on the complete model at Bm = 300 N·s/m the best burst stops 0.8 mrad short of extension,
+and the NLP then returned "optima" whose replays stopped 3–32 mrad short."""
+
+
 @dataclass(frozen=True)
 class Guess:
     """A guess in physical units on the transcription's points, and where it came from."""
@@ -82,24 +89,30 @@ def guess_run(prob: OcpProblem, control: Control | None = None) -> GuessRun:
             phi_min, t_min = traj.extremum("phi", "min")
             return phi_min, t_min, traj, control
 
-        # secant on t_off ↦ min φ − target (smooth and decreasing near the root), kept within [0.02, 0.6] s
-        ta, tb = 0.2, 0.26
-        ra, best = reach(ta), reach(tb)
-        fa, fb = ra[0] - target, best[0] - target
-        for _ in range(12):
-            if abs(fb) < 1e-3 or fb == fa:
-                break
-            tc = min(max(tb - fb * (tb - ta) / (fb - fa), 0.02), 0.6)
-            ta, fa, tb = tb, fb, tc
-            best = reach(tb)
+        def secant(ta: float, fa: float, tb: float, best: tuple, tol: float) -> tuple[float, float, tuple]:
+            """Secant on t_off ↦ min φ − target (smooth and decreasing near the root), within [0.02, 0.6] s."""
             fb = best[0] - target
-            if tb == 0.6 and fb > 0:
-                break
-        if fb > 1e-3:
-            raise ValueError(
-                f"unreachable target: phi = {target:g} rad is not reached with full activation for up to 0.6 s "
-                f"(closest {best[0]:.4f} rad); check the parameters"
-            )
+            for _ in range(12):
+                if abs(fb) < tol or fb == fa:
+                    break
+                tc = min(max(tb - fb * (tb - ta) / (fb - fa), 0.02), 0.6)
+                ta, fa, tb = tb, fb, tc
+                best = reach(tb)
+                fb = best[0] - target
+                if tb == 0.6 and fb > 0:
+                    break
+            return tb, fb, best
+
+        ra = reach(0.2)
+        tb, fb, best = secant(0.2, ra[0] - target, 0.26, reach(0.26), 1e-3)
+        if fb > REACH_TOL:
+            # stopped short of the target: confirm that a longer burst gets there (the guess itself is kept)
+            _, fc, closest = secant(0.2, ra[0] - target, tb, best, REACH_TOL / 10)
+            if fc > REACH_TOL:
+                raise ValueError(
+                    f"unreachable target: phi = {target:g} rad is not reached with full activation for up to "
+                    f"0.6 s (closest {closest[0]:.5f} rad); check the parameters"
+                )
         hi = tb
         _, t_min, traj, control = best
         return GuessRun(traj, control, _clip_time(prob, t_min), f"simulation: burst 0-{hi:.4f} s")

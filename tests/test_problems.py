@@ -66,6 +66,13 @@ def test_unreachable_target_is_a_clear_error():
         solve(min_time_extension("minimal", weak), OPTIONS)
 
 
+def test_barely_unreachable_target_is_not_solved():
+    # complete model, Bm = 300: the best burst stops 0.58 mrad short of extension (within the guess' own 1e-3
+    # rad stopping tolerance); solving anyway gave "optima" whose replays stopped 3-32 mrad short
+    with pytest.raises(ValueError, match=r"unreachable target.*closest 0\.000[4-7]\d rad"):
+        solve(min_time_extension("complete", KneeParameters(Bm=300.0)), OPTIONS)
+
+
 def _burst_reference(model: str, horizon: float = 0.3):
     problem = max_tendon_force(model)
     traj = simulate(get_model(model), KneeParameters(), Burst(0.0, 0.2), horizon, smoothing=problem.smoothing)
