@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynamics import Control, KneeParameters, Trajectory, ode_function
-from dynamics.base import KneeModel
-from dynamics.components import Smoothing
+from dynamics import Control, Trajectory, ode_function
 from dynamics.simulate import STATE_SCALE
+
+from .problem import OcpProblem
 
 UNIFORM_SHARE = 0.3
 """Share of the density that is uniform (the floor that keeps slow arcs resolved)."""
@@ -31,22 +31,20 @@ CELLS_PER_INTERVAL = 16
 
 
 def error_density(
-    model: KneeModel,
-    params: KneeParameters,
-    smoothing: Smoothing | None,
-    trajectory: Trajectory,
-    control: Control,
-    t_final: float,
-    cells: int,
+    problem: OcpProblem, trajectory: Trajectory, control: Control, t_final: float, cells: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Fine grid ``t`` (``cells + 1``) and the monitor density ``e_j^{1/3}/h`` on each of its cells."""
+    """Fine grid ``t`` (``cells + 1``) and the monitor density ``e_j^{1/3}/h`` on each of its cells.
+
+    ``f`` is the problem's own (smoothed) model, the one the transcription collocates.
+    """
+    model = problem.model
     t = np.linspace(0.0, t_final, cells + 1)
     h = t[1] - t[0]
     X = trajectory.state_at(np.clip(t, trajectory.t[0], trajectory.t[-1]))
     mid = 0.5 * (t[:-1] + t[1:])
     u = np.array([control(float(tm)) for tm in mid])
-    f = ode_function(model, smoothing).map(cells, "serial")
-    p = np.repeat(np.asarray(params.vector())[:, None], cells, axis=1)
+    f = ode_function(model, problem.smoothing).map(cells, "serial")
+    p = np.repeat(np.asarray(problem.params.vector())[:, None], cells, axis=1)
     f0 = np.asarray(f(X[:, :-1], u[None, :], p))
     f1 = np.asarray(f(X[:, 1:], u[None, :], p))
     scale = np.array([STATE_SCALE[s] for s in model.state_names])[:, None]
@@ -75,15 +73,9 @@ def equidistribute(t: np.ndarray, density: np.ndarray, n_intervals: int) -> np.n
 
 
 def adapted_mesh(
-    model: KneeModel,
-    params: KneeParameters,
-    smoothing: Smoothing | None,
-    trajectory: Trajectory,
-    control: Control,
-    t_final: float,
-    n_intervals: int,
+    problem: OcpProblem, trajectory: Trajectory, control: Control, t_final: float, n_intervals: int
 ) -> tuple[float, ...]:
     """Interval fractions of ``t_final`` that equidistribute the local-error monitor of ``trajectory``."""
     cells = CELLS_PER_INTERVAL * n_intervals
-    t, dens = error_density(model, params, smoothing, trajectory, control, t_final, cells)
+    t, dens = error_density(problem, trajectory, control, t_final, cells)
     return tuple(float(v) for v in equidistribute(t, dens, n_intervals))

@@ -86,7 +86,7 @@ def mesh_for(
             return options, None
     else:
         return options, None
-    fr = adapted_mesh(problem.model, problem.params, problem.smoothing, traj, control, T, options.n_intervals)
+    fr = adapted_mesh(problem, traj, control, T, options.n_intervals)
     return replace(options, mesh=fr), run
 
 

@@ -52,9 +52,7 @@ def test_zero_density_falls_back_to_uniform():
 def test_complete_model_mesh_resolves_the_onset_and_the_switch_off():
     problem = min_time_extension("complete")
     run = guess_run(problem)
-    fr = np.array(
-        M.adapted_mesh(problem.model, problem.params, problem.smoothing, run.trajectory, run.control, run.T, 100)
-    )
+    fr = np.array(M.adapted_mesh(problem, run.trajectory, run.control, run.T, 100))
     h = fr * run.T
     nodes = np.concatenate([[0.0], np.cumsum(h)])
     # activation onset (tau_act = 1.2 ms) and the tendon-mass ringing: the first intervals are the shortest
