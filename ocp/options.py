@@ -8,10 +8,10 @@ from typing import Any
 import numpy as np
 
 SCHEMES = ("lgr", "hermite-simpson", "trapezoidal")
-CONTINUATION_FROM = 150
-"""Smallest ``n_intervals`` solved by mesh continuation (see ``CollocationOptions.continuation``)."""
 ORDERS = {"hermite-simpson": 4, "trapezoidal": 2}
 """Declared orders of accuracy; LGR of degree d has order 2d − 1 (Radau IIA)."""
+CONTINUATION_FROM = 150
+"""Smallest ``n_intervals`` solved by mesh continuation (see ``CollocationOptions.continuation``)."""
 
 
 @dataclass(frozen=True)
