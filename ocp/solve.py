@@ -90,8 +90,15 @@ def mesh_for(
     return replace(options, mesh=fr), run
 
 
-WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5))
-"""IPOPT settings of the continuation's fine stage: start near the central path of the coarse solution."""
+WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))
+"""IPOPT settings of the continuation's fine stage: start near the central path of the coarse solution.
+
+``bound_mult_init_method = mu-based`` starts each bound multiplier at ``mu_init/slack`` instead of IPOPT's 1, which
+with ``mu_init = 1e-5`` put every inactive bound far off the central path (complementarity ~1 against 1e-5) and
+made the first steps wander. Measured at N = 200 over the 4 models × 3 schemes: 3 494 → 2 074 iterations in all
+(reduced LGR 541 → 83, complete LGR 106 → 92, 0.90 → 0.61 s); T within 4e-5 relative of before, replays unchanged
+to 1e-6 rad. On cold starts it was mixed (worse for the reduced and the complete LGR at N = 100), so they keep
+IPOPT's default."""
 
 
 def solve(
