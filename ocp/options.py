@@ -64,11 +64,12 @@ class CollocationOptions:
     continuation: bool = True
     """Mesh continuation for fine meshes: when ``n_intervals ≥ 150`` and the guess is a simulation, first solve on
     ``n_intervals // 4`` intervals, then warm-start the fine mesh (adapted to the coarse solution's control)
-    with ``μ₀ = 1e-5`` and bound push 1e-5. The reported iterations and times are the sum of both stages.
-    Measured at N = 200 (LGR): minimal 0.23 s (73 iterations) against 1.7 s (256), complete 0.9 s (106)
-    against 2.5 s (139), ``T`` the same to 5e-5 relative. At N = 100 from 25 it lost (minimal 0.30 against
-    0.13 s and a second build), hence the threshold. Not with ``hessian="exact"``: its warm-started fine stage
-    took 351 iterations (7.8 s) on the complete model at N = 200, against 208 (4.4 s) solved directly."""
+    with ``μ₀ = 1e-5``, bound push 1e-5 and bound multipliers ``μ₀/slack`` (``ocp.solve.WARM_IPOPT``). The
+    reported iterations and times are the sum of both stages. Measured at N = 200 (LGR): minimal 0.17 s (62
+    iterations) against 1.7 s (256), complete 0.61 s (92) against 2.5 s (139), ``T`` the same to 5e-5
+    relative. At N = 100 from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
+    Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
+    at N = 200, against 208 (4.4 s) solved directly."""
     acceptable_tol: float = 1e-3
     acceptable_obj_change_tol: float = 1e-7
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the

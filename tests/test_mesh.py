@@ -122,7 +122,7 @@ def test_continuation_solves_fine_meshes_from_a_coarse_one(minimal_fine):
     assert sol.guess.startswith("continuation: N=50")
     assert sol.status in SUCCESS and sol.n_intervals == 200
     direct = solve(problem, replace(options, continuation=False))
-    # measured: 0.2560700 both ways (73 against 256 iterations)
+    # measured: 0.2560700 both ways (62 against 256 iterations)
     assert sol.t_final == pytest.approx(direct.t_final, rel=1e-4)
     assert abs(replay(sol).final_angle_error) < 5e-5  # measured 8.7e-6
 
