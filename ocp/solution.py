@@ -39,13 +39,22 @@ FORMAT = "kneeocp-solution/1"
 
 
 class SolveFailed(RuntimeError):
-    """IPOPT did not return an optimal point. ``status``, ``iterations`` and the last ``iterate`` are attached."""
+    """IPOPT did not return an optimal point. ``status``, ``iterations``, the seconds IPOPT ran
+    (``wall_time_s``, 0 when unknown) and the last ``iterate`` are attached."""
 
-    def __init__(self, message: str, status: str, iterations: int, iterate: dict[str, Any] | None = None):
+    def __init__(
+        self,
+        message: str,
+        status: str,
+        iterations: int,
+        iterate: dict[str, Any] | None = None,
+        wall_time_s: float = 0.0,
+    ):
         super().__init__(message)
         self.status = status
         self.iterations = iterations
         self.iterate = iterate
+        self.wall_time_s = wall_time_s
 
 
 class SolutionFileError(ValueError):

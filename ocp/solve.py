@@ -63,6 +63,11 @@ def initial_guess(trans: Transcription, guess: Any, run: GuessRun | None = None)
     raise ValueError(f"guess must be 'simulation', 'linear', a Solution or a Guess, got {guess!r}")
 
 
+def _simulated(guess: Any) -> bool:
+    """Whether ``guess`` is made by forward simulation (the default burst or a given neural input)."""
+    return guess is None or isinstance(guess, Control) or (isinstance(guess, str) and guess == "simulation")
+
+
 def mesh_for(
     problem: OcpProblem, options: CollocationOptions, guess: Any
 ) -> tuple[CollocationOptions, GuessRun | None]:
@@ -74,7 +79,7 @@ def mesh_for(
     if not options.adapt_mesh or options.mesh is not None or options.mesh_grading != 1.0:
         return options, None
     run = None
-    if guess is None or guess == "simulation" or isinstance(guess, Control):
+    if _simulated(guess):
         run = guess_run(problem, None if guess is None or guess == "simulation" else guess)
         traj, control, T = run.trajectory, run.control, run.T
     elif isinstance(guess, Solution):
@@ -117,23 +122,37 @@ def solve(
     fine one warm-started from it. If the coarse stage fails, the fine mesh is solved directly from the guess; if
     the fine stage fails or ends more than 0.5 % worse than the coarse one (a warm start that wandered off, seen
     on the complete model), the fine mesh is also solved directly and the better optimum kept. The reported
-    iterations and times are those of every stage run.
+    iterations and IPOPT seconds are those of every stage run, failed ones included.
     """
     options = options or CollocationOptions()
     coarse_n = options.coarse_intervals()
-    if coarse_n is None or not (guess is None or guess == "simulation" or isinstance(guess, Control)):
+    if coarse_n is None or not _simulated(guess):
         return _solve_once(problem, options, guess)
     started = time.perf_counter()
+    direct_options = replace(options, continuation=False)
+    failed: list[SolveFailed] = []  # stages that did not converge: their iterations and seconds count too
+
+    def finish(best: Solution, stages: list[Solution], note: str) -> Solution:
+        total = time.perf_counter() - started
+        solve_s = sum(st.wall_time_s for st in stages) + sum(e.wall_time_s for e in failed)
+        iterations = sum(st.iterations for st in stages) + sum(e.iterations for e in failed)
+        return replace(best, iterations=iterations, wall_time_s=solve_s, build_time_s=total - solve_s, guess=note)
+
     try:
-        coarse = _solve_once(problem, replace(options, n_intervals=coarse_n, continuation=False, mesh=None), guess)
-    except SolveFailed:
-        return _solve_once(problem, replace(options, continuation=False), guess)
-    fine_options = replace(options, continuation=False, ipopt_extra=WARM_IPOPT + tuple(options.ipopt_extra))
+        coarse = _solve_once(problem, replace(direct_options, n_intervals=coarse_n, mesh=None), guess)
+    except SolveFailed as exc:
+        failed.append(exc)
+        direct = _solve_once(problem, direct_options, guess)
+        note = f"{direct.guess} (continuation's coarse stage N={coarse_n} failed: {exc.status}, {exc.iterations} it)"
+        return finish(direct, [direct], note)
+    fine_options = replace(direct_options, ipopt_extra=WARM_IPOPT + tuple(options.ipopt_extra))
     try:
         fine = _solve_once(problem, fine_options, coarse)
     except SolveFailed as exc:
-        direct = _solve_once(problem, replace(options, continuation=False), guess)
-        return replace(direct, guess=f"{direct.guess} (continuation's warm-started stage failed: {exc.status})")
+        failed.append(exc)
+        direct = _solve_once(problem, direct_options, guess)
+        note = f"{direct.guess} (continuation's warm-started stage failed: {exc.status}, {exc.iterations} it)"
+        return finish(direct, [coarse, direct], note)
     stages = [coarse, fine]
     note = (
         f"continuation: N={coarse_n} from {coarse.guess} ({coarse.iterations} it, {coarse.wall_time_s:.2f} s), "
@@ -143,8 +162,9 @@ def solve(
     if _loss(fine, coarse) > CONTINUATION_TOLERANCE:
         # the warm-started stage wandered off into a worse optimum than the coarse mesh's: solve directly too
         try:
-            direct = _solve_once(problem, replace(options, continuation=False), guess)
+            direct = _solve_once(problem, direct_options, guess)
         except SolveFailed as exc:
+            failed.append(exc)
             note += f"; {_loss(fine, coarse):.1%} worse than the coarse stage, the direct solve failed ({exc.status})"
         else:
             stages.append(direct)
@@ -157,15 +177,7 @@ def solve(
                 note += ", kept)"
             else:
                 note += ", not better)"
-    total = time.perf_counter() - started
-    solve_s = sum(st.wall_time_s for st in stages)
-    return replace(
-        best,
-        iterations=sum(st.iterations for st in stages),
-        wall_time_s=solve_s,
-        build_time_s=total - solve_s,
-        guess=note,
-    )
+    return finish(best, stages, note)
 
 
 CONTINUATION_TOLERANCE = 5e-3
@@ -210,6 +222,7 @@ def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) ->
             status,
             iterations,
             {"X": X, "n": U, "T": T, "objective": f, "max_constraint_violation": violation},
+            wall,
         )
     sol = Solution(
         problem=problem,

@@ -144,6 +144,29 @@ def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine, monke
     assert sol.t_final == pytest.approx(0.25607, rel=2e-4)
 
 
+def test_failed_stages_count_in_the_reported_iterations_and_seconds(minimal_fine, monkeypatch):
+    problem, options, _ = minimal_fine
+    S = importlib.import_module("ocp.solve")
+    real = S._solve_once
+    returned = []
+
+    def failing_fine_stage(problem, opts, guess):
+        if isinstance(guess, S.Solution):  # the warm-started stage: 7 iterations, 0.25 s, then failure
+            raise S.SolveFailed("fine failed", "Restoration_Failed", 7, wall_time_s=0.25)
+        sol = real(problem, opts, guess)
+        returned.append(sol)
+        return sol
+
+    monkeypatch.setattr(S, "_solve_once", failing_fine_stage)
+    sol = S.solve(problem, replace(options, n_intervals=160))
+    coarse, direct = returned
+    assert coarse.n_intervals == 40 and direct.n_intervals == 160
+    assert "warm-started stage failed: Restoration_Failed, 7 it" in sol.guess
+    assert sol.iterations == coarse.iterations + 7 + direct.iterations
+    assert sol.wall_time_s == pytest.approx(coarse.wall_time_s + 0.25 + direct.wall_time_s, rel=1e-12)
+    assert sol.t_final == pytest.approx(0.25607, rel=2e-4)
+
+
 def test_no_continuation_below_the_threshold_or_when_off():
     assert CollocationOptions(n_intervals=100).coarse_intervals() is None
     assert CollocationOptions(n_intervals=400, continuation=False).coarse_intervals() is None
