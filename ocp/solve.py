@@ -190,6 +190,12 @@ def _loss(solution: Solution, reference: Solution) -> float:
     return sign * (solution.objective - reference.objective) / max(abs(reference.objective), 1e-12)
 
 
+NLPSOL_OPTIONS = {"print_time": False, "error_on_fail": False, "no_nlp_grad": True}
+"""CasADi's own options of every solver. ``no_nlp_grad`` skips building the Lagrangian-gradient function CasADi
+uses only to recompute multipliers after the solve (IPOPT's own ``lam_x``/``lam_g`` are returned unchanged, and no
+caller reads them): it was 58 % of the solver build, complete model N = 100 0.65 → 0.27 s."""
+
+
 def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:
     started = time.perf_counter()
     options, run = mesh_for(problem, options, guess)
@@ -200,7 +206,7 @@ def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) ->
         "knee_ocp",
         "ipopt",
         trans.nlp,
-        {"ipopt": options.ipopt_options(), "print_time": False, "error_on_fail": False, "expand": options.expand},
+        {**NLPSOL_OPTIONS, "ipopt": options.ipopt_options(), "expand": options.expand},
     )
     build = time.perf_counter() - started
     t0 = time.perf_counter()
