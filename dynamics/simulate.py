@@ -183,10 +183,11 @@ class Trajectory:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.empty((self.model.n_states, tt.size))
         ends = np.array([seg[1] for seg in self._segments])
-        for j, tj in enumerate(tt):
-            k = min(int(np.searchsorted(ends, tj)), len(self._segments) - 1)
+        which = np.minimum(np.searchsorted(ends, tt), len(self._segments) - 1)
+        for k in np.unique(which):
             t0, t1, sol = self._segments[k]
-            out[:, j] = sol(np.clip(tj, t0, t1))
+            at = which == k
+            out[:, at] = np.asarray(sol(np.clip(tt[at], t0, t1))).reshape(self.model.n_states, -1)
         return out[:, 0] if np.ndim(t) == 0 else out
 
     def value_at(self, name: str, t: float) -> float:
