@@ -90,6 +90,9 @@ class Solution:
     min_phi: float = field(default=float("nan"))
     guess: str = ""
     ipopt_objective: float = float("nan")
+    phi_backoff: float = 0.0
+    guard_time_s: float = 0.0
+    replay_report: Any = field(default=None, repr=False)
 
     # --- arrays by name ---------------------------------------------------------------------------
     @property
@@ -131,23 +134,19 @@ class Solution:
         k = np.clip(np.searchsorted(nodes, tt, side="right") - 1, 0, N - 1)
         hk = nodes[k + 1] - nodes[k]
         s = np.clip((tt - nodes[k]) / hk, 0.0, 1.0)
-        out = np.empty((self.model.n_states, tt.size))
         if self.options.scheme == "hermite-simpson":
             f = ode_function(self.model, self.problem.smoothing)
             pv = self.problem.params.vector()
-            for j, (kk, ss) in enumerate(zip(k, s, strict=True)):
-                h = hk[j]
-                x0, x1 = self.x_points[:, kk * m], self.x_points[:, kk * m + 2]
-                f0 = np.asarray(f(x0, self.n[kk], pv)).ravel() * h
-                f1 = np.asarray(f(x1, self.n[kk], pv)).ravel() * h
-                h00, h10 = 2 * ss**3 - 3 * ss**2 + 1, ss**3 - 2 * ss**2 + ss
-                h01, h11 = -2 * ss**3 + 3 * ss**2, ss**3 - ss**2
-                out[:, j] = h00 * x0 + h10 * f0 + h01 * x1 + h11 * f1
+            x0, x1 = self.x_points[:, k * m], self.x_points[:, k * m + 2]
+            f0 = np.asarray(f(x0, self.n[k].reshape(1, -1), pv)) * hk
+            f1 = np.asarray(f(x1, self.n[k].reshape(1, -1), pv)) * hk
+            h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+            h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+            out = h00 * x0 + h10 * f0 + h01 * x1 + h11 * f1
         else:
-            basis = lagrange_basis(self.tau)
-            weights = np.array([[b(ss) for b in basis] for ss in s])
-            for j, kk in enumerate(k):
-                out[:, j] = self.x_points[:, kk * m : kk * m + m + 1] @ weights[j]
+            weights = np.stack([b(s) for b in lagrange_basis(self.tau)], axis=1)  # (len(t), m + 1)
+            points = self.x_points[:, k[:, None] * m + np.arange(m + 1)]  # (n_states, len(t), m + 1)
+            out = np.einsum("nij,ij->ni", points, weights)
         return out[:, 0] if np.ndim(t) == 0 else out
 
     def dense_times(self, per_interval: int = 20) -> np.ndarray:
@@ -197,6 +196,8 @@ class Solution:
             "max_constraint_violation": self.max_constraint_violation,
             "min_angle": self.min_phi,
             "guess": self.guess,
+            "phi_backoff": self.phi_backoff,
+            "guard_seconds": self.guard_time_s,
         }
 
     # --- files ----------------------------------------------------------------------------------------
@@ -314,4 +315,6 @@ def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Solution:
         min_phi=float(rec["min_angle"]),
         guess=str(rec.get("guess", "")),
         ipopt_objective=float(rec.get("ipopt_objective", float("nan"))),
+        phi_backoff=float(rec.get("phi_backoff", 0.0)),
+        guard_time_s=float(rec.get("guard_seconds", 0.0)),
     )
