@@ -178,7 +178,7 @@ def run_ours(case: Case, repeats: int) -> Row:
     row.converged, row.status, row.T, row.iterations = True, sol.status, sol.t_final, sol.iterations
     row.build_s, row.solve_all = statistics.median(builds), solves
     row.solve_s = statistics.median(solves)
-    row.replay_phi_T = replay(sol).final_angle_error  # φ_opt(T) = 0 exactly (a bound), so this is φ_replay(T)
+    row.replay_phi_T = replay(sol).final_angle  # φ_replay(T): the target is 0 (backed off by sol.phi_backoff)
     trans = transcribe(case.problem, opts)
     row.n_vars, row.n_cons = int(trans.lbx.size), int(trans.lbg.size)
     return row

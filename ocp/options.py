@@ -70,6 +70,12 @@ class CollocationOptions:
     relative. At N = 100 from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
     Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
     at N = 200, against 208 (4.4 s) solved directly."""
+    guard_hyperextension: bool = True
+    """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
+    re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).
+    Measured on minimum-time extension, complete model (LGR, N = 100): replay −6.0e-6 → +6.0e-6 rad, 18 more
+    iterations (0.13 s) and 0.28 s of set-up; a solve whose replay keeps ``φ ≥ 0`` pays only the replay
+    (0.11–0.25 s, kept as ``Solution.replay_report``)."""
     acceptable_tol: float = 1e-3
     acceptable_obj_change_tol: float = 1e-7
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the

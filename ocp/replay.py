@@ -40,8 +40,14 @@ class ReplayReport:
         """``φ_replay(T) − φ_opt(T)`` [rad]; for a target ``φ(T) = 0`` it is the miss."""
         return self.final_state_error["phi"]
 
+    @property
+    def final_angle(self) -> float:
+        """``φ_replay(T)`` [rad]: where the exact model ends (negative: past full extension)."""
+        return float(self.replay_states[self.state_names.index("phi"), -1])
+
     def summary(self) -> dict[str, Any]:
         return {
+            "final_angle": self.final_angle,
             "final_angle_error": self.final_angle_error,
             "final_angular_velocity_error": self.final_state_error["phi_dot"],
             "max_angle_error": self.max_abs_error["phi"],
@@ -57,8 +63,18 @@ class ReplayReport:
         }
 
 
+DEFAULTS = ("cvodes", 1e-10, 1e-11)
+"""``replay``'s integrator, relative tolerance and absolute-tolerance scale."""
+
+
 def replay(solution: Solution, method: str = "cvodes", rtol: float = 1e-10, atol_scale: float = 1e-11) -> ReplayReport:
-    """Replay ``solution``'s control on the exact model (see the module docstring)."""
+    """Replay ``solution``'s control on the exact model (see the module docstring).
+
+    With the default integrator settings, a replay the solve already made (``solution.replay_report``, from the
+    hyperextension guard) is returned as it is.
+    """
+    if solution.replay_report is not None and (method, rtol, atol_scale) == DEFAULTS:
+        return solution.replay_report
     prob = solution.problem
     traj = simulate(
         prob.model,

@@ -11,6 +11,7 @@ import numpy as np
 
 from dynamics import Control, SimulationFailed, simulate
 
+from .backoff import guard_hyperextension
 from .collocation import Transcription, transcribe
 from .guess import Guess, GuessRun, guess_run, linear_guess, simulation_guess, warm_start_guess
 from .mesh import adapted_mesh
@@ -96,7 +97,8 @@ def mesh_for(
 
 
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))
-"""IPOPT settings of the continuation's fine stage: start near the central path of the coarse solution.
+"""IPOPT settings of a solve warm-started from a converged neighbour (the continuation's fine stage, the
+hyperextension guard's re-solves): start near its central path.
 
 ``bound_mult_init_method = mu-based`` starts each bound multiplier at ``mu_init/slack`` instead of IPOPT's 1, which
 with ``mu_init = 1e-5`` put every inactive bound far off the central path (complementarity ~1 against 1e-5) and
@@ -118,6 +120,9 @@ def solve(
     :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does not return an optimal point; the last
     iterate is attached as ``error.iterate``.
 
+    Unless ``options.guard_hyperextension`` is off, the control is then replayed on the exact model and, if that
+    replay goes past full extension, re-solved with ``φ ≥ 0`` backed off (:mod:`ocp.backoff`).
+
     Fine meshes are solved by continuation (``CollocationOptions.continuation``): a coarse solve, then the
     fine one warm-started from it. If the coarse stage fails, the fine mesh is solved directly from the guess; if
     the fine stage fails or ends more than 0.5 % worse than the coarse one (a warm start that wandered off, seen
@@ -125,6 +130,34 @@ def solve(
     iterations and IPOPT seconds are those of every stage run, failed ones included.
     """
     options = options or CollocationOptions()
+    solution = _solve_continued(problem, options, guess)
+    if options.guard_hyperextension:
+        solution = guard_hyperextension(solution, _warm_resolve)
+    return solution
+
+
+RESOLVE_ACCEPTABLE_ITER = 3
+"""The guard's re-solve stops after 3 acceptable iterations in a row, not ``CollocationOptions.acceptable_iter``'s
+10: it starts at a converged neighbour. Measured over the 13 hyperextending settings of minimum-time extension (4
+models × 3 schemes × N = 50/100/200): 292 iterations (1.2 s) in all against 410 (2.3 s), complete LGR N = 200 8
+against 31. A primal-dual warm start (IPOPT's multipliers carried over, μ₀ = 1e-7) took 180 iterations but the
+same 1.2 s, and 32 on complete LGR N = 200; not kept, being the more code for no time gained."""
+
+
+def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
+    """``problem`` on ``previous``' mesh, warm-started from it with :data:`WARM_IPOPT` (the guard's re-solve)."""
+    options = replace(
+        previous.options,
+        continuation=False,
+        adapt_mesh=False,
+        acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, previous.options.acceptable_iter),
+        ipopt_extra=WARM_IPOPT + tuple(previous.options.ipopt_extra),
+    )
+    return _solve_once(problem, options, previous)
+
+
+def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:
+    """The solve without the guard: by continuation on fine meshes, directly otherwise."""
     coarse_n = options.coarse_intervals()
     if coarse_n is None or not _simulated(guess):
         return _solve_once(problem, options, guess)

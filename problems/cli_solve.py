@@ -105,9 +105,12 @@ def _finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] 
         f"T = {summary['final_time']:.6f} s, "
         f"peak Ft {summary['peak_tendon_force']:.1f} N at {summary['t_peak_tendon_force']:.4f} s\n"
         f"  constraint violation {summary['max_constraint_violation']:.1e}, min phi {summary['min_angle']:.2e} rad\n"
-        f"  replay (exact model): phi(T) error {rs['final_angle_error']:.2e} rad, max |dphi| "
-        f"{rs['max_angle_error']:.2e} rad, rms {rs['rms_angle_error']:.2e} rad, min phi {rs['min_angle']:.2e} rad"
+        f"  replay (exact model): phi(T) {rs['final_angle']:.2e} rad (error {rs['final_angle_error']:.2e}), "
+        f"max |dphi| {rs['max_angle_error']:.2e} rad, rms {rs['rms_angle_error']:.2e} rad, "
+        f"min phi {rs['min_angle']:.2e} rad"
     )
+    if solution.phi_backoff > 0:
+        print(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
     if args.save:
         solution.save(args.save)
         print(f"  saved {args.save}")

@@ -36,6 +36,8 @@ def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[st
         "build_seconds": solution.build_time_s,
         "max_constraint_violation": solution.max_constraint_violation,
         "min_angle": solution.min_phi,
+        "phi_backoff": solution.phi_backoff,
+        "guard_seconds": solution.guard_time_s,
         "guess": solution.guess,
         "params_changed": solution.problem.params.changes(),
         "smoothing": solution.problem.model.smooth_note,

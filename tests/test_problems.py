@@ -22,7 +22,7 @@ MIN_TIME = {
     "minimal": (1e-4, "8.4e-6", (0.2555, 0.2565)),  # other tools on the same smoothed model: T = 0.25593 s
     "simplified_complete": (1e-4, "6.5e-6", (0.2700, 0.2712)),
     "reduced": (1e-4, "5.3e-6", (0.2480, 0.2490)),
-    "complete": (2e-4, "-4.0e-5", (0.2700, 0.2725)),  # uniform meshes gave 0.2642-0.2736 s
+    "complete": (1e-4, "+6.0e-6 backed off, -6.0e-6 without", (0.2700, 0.2725)),  # uniform: 0.2642-0.2736 s
 }
 
 
@@ -41,15 +41,18 @@ def test_min_time_converges_within_constraints(min_time_solution):
     assert sol.n.min() >= 0.0 and sol.n.max() <= 1.0
     lo, hi = MIN_TIME[model][2]
     assert lo < sol.t_final < hi
-    assert abs(sol.states["phi"][-1]) < 1e-8 and abs(sol.states["phi_dot"][-1]) < 1e-6
+    # phi(T) = 0, or the guard's back-off (complete model: 1.2e-5 rad, twice the unguarded replay's overshoot)
+    assert 0.0 <= sol.phi_backoff < 5e-5
+    assert abs(sol.states["phi"][-1] - sol.phi_backoff) < 1e-8 and abs(sol.states["phi_dot"][-1]) < 1e-6
 
 
 def test_min_time_replay_lands(min_time_solution):
+    # issue 4's target at the default mesh: the exact model misses phi(T) = 0 by < 1e-4 rad, never past it
     model, sol, rep = min_time_solution
     bound = MIN_TIME[model][0]
     assert rep.success
-    assert abs(rep.final_angle_error) < bound
-    assert rep.min_phi > -bound, "the replay does not hyperextend beyond the bound"
+    assert abs(rep.final_angle) < bound
+    assert rep.min_phi >= 0.0, "the replay does not hyperextend"
     assert rep.max_abs_error["phi"] < 10 * bound
 
 

@@ -1,0 +1,107 @@
+"""The hyperextension guard: back ``φ ≥ 0`` off until the control keeps it on the exact model.
+
+The optimiser works on the smoothed model and a finite transcription; its control can therefore carry the exact
+(unsmoothed) model a little past full extension even though ``φ ≥ 0`` holds at every collocation point. Measured
+on minimum-time extension: the complete model (LGR, N = 100, adapted mesh) replays to 6.0e-6 rad past
+extension, the reduced one at N = 200 6.5e-6 rad, trapezoidal meshes of 10–30 intervals 2e-4 to 4e-3 rad.
+
+After a solve, :func:`guard_hyperextension` replays the control (:func:`ocp.replay.replay`). If the replay's
+smallest angle ``φ_min`` is negative, it re-solves on the same mesh, warm-started from the solution, with the
+constraint backed off by ``δ = 2·|φ_min|``: ``φ ≥ δ`` along the path and, where the problem fixes ``φ(T)`` below
+``δ``, ``φ(T) = δ``. The replay's error is near-linear in such a small shift, so the new replay lands about
+``|φ_min|`` short of extension instead of past it (complete model: −6.0e-6 → +6.0e-6 rad, 18 more iterations).
+It tries up to :data:`ATTEMPTS` times, adding ``2·|φ_min|`` each time. The returned solution is the backed-off
+problem's (``Solution.problem`` and ``phi_backoff`` say so), with every stage's iterations and seconds counted.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import replace
+
+from .problem import OcpProblem
+from .replay import ReplayReport, replay
+from .solution import Solution, SolveFailed
+
+ATTEMPTS = 3
+"""Re-solves the guard tries before it returns a solution whose replay still hyperextends (noted in ``guess``)."""
+
+Resolve = Callable[[OcpProblem, Solution], Solution]
+"""A solve of a problem on a solution's mesh, warm-started from it (``ocp.solve``'s, with its warm IPOPT settings)."""
+
+
+def backed_off(problem: OcpProblem, delta: float) -> OcpProblem:
+    """``problem`` with ``φ ≥ δ`` along the path and a fixed ``φ(T)`` raised to at least ``δ`` [rad]."""
+    if not delta > 0:
+        raise ValueError(f"back-off delta must be > 0 rad, got {delta!r}")
+    lo, hi = problem.bounds.get("phi", (None, None))
+    if hi is not None and hi < delta:
+        raise ValueError(f"cannot back phi off by {delta:g} rad: its upper bound is {hi:g} rad")
+    terminal = dict(problem.terminal)
+    if "phi" in terminal:
+        terminal["phi"] = max(terminal["phi"], delta)
+    return replace(
+        problem,
+        terminal=terminal,
+        bounds={**problem.bounds, "phi": (max(lo if lo is not None else 0.0, delta), hi)},
+        description=f"{problem.description} (phi >= 0 backed off by {delta:.3g} rad)".strip(),
+    )
+
+
+def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
+    """Replay ``solution`` and back ``φ ≥ 0`` off while the replay hyperextends (see the module docstring).
+
+    The result carries its replay (``replay_report``) and the seconds the replays took (``guard_time_s``); its
+    ``options`` stay ``solution``'s (the re-solves only add warm-start settings).
+    """
+    spent = [0.0]
+
+    def timed_replay(sol: Solution) -> ReplayReport:
+        t0 = time.perf_counter()
+        try:
+            return replay(sol)
+        finally:
+            spent[0] += time.perf_counter() - t0
+
+    original = current = solution
+    report = timed_replay(solution)
+    iterations, wall, build = solution.iterations, solution.wall_time_s, solution.build_time_s
+    notes: list[str] = []
+    delta = solution.phi_backoff
+    for _ in range(ATTEMPTS):
+        if not _hyperextends(report):
+            break
+        overshoot = -report.min_phi
+        delta += 2.0 * overshoot
+        try:
+            resolved = resolve(backed_off(original.problem, delta), current)
+        except SolveFailed as exc:
+            iterations += exc.iterations
+            wall += exc.wall_time_s
+            notes.append(f"re-solve with phi >= {delta:.2e} rad failed: {exc.status}, {exc.iterations} it")
+            break
+        iterations += resolved.iterations
+        wall += resolved.wall_time_s
+        build += resolved.build_time_s
+        notes.append(
+            f"replay went {overshoot:.2e} rad past extension: re-solved with phi >= {delta:.2e} rad "
+            f"({resolved.iterations} it, {resolved.wall_time_s:.2f} s)"
+        )
+        current = replace(resolved, options=original.options, phi_backoff=delta)
+        report = timed_replay(current)
+    if _hyperextends(report):
+        notes.append(f"the replay still goes {-report.min_phi:.2e} rad past extension")
+    return replace(
+        current,
+        iterations=iterations,
+        wall_time_s=wall,
+        build_time_s=build,
+        guess="; ".join([original.guess, *notes]),
+        replay_report=report,
+        guard_time_s=original.guard_time_s + spent[0],
+    )
+
+
+def _hyperextends(report: ReplayReport) -> bool:
+    return report.success and report.min_phi < 0.0

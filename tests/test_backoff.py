@@ -1,0 +1,105 @@
+"""The hyperextension guard (ocp.backoff): a control whose exact-model replay goes past full extension is
+re-solved with ``φ ≥ 0`` backed off, until the replay keeps ``φ ≥ 0``."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from ocp import CollocationOptions, Solution, replay, solve
+from ocp.backoff import backed_off, guard_hyperextension
+from ocp.solution import SolveFailed
+from ocp.solve import SUCCESS
+from problems.max_force import max_tendon_force
+from problems.min_time import min_time_extension
+
+# Trapezoidal collocation on 20 adapted intervals: its transcription error carries the exact minimal model
+# 5.6e-4 rad past extension (measured), far above any solver or integrator noise, so the guard must act.
+COARSE = CollocationOptions(n_intervals=20, scheme="trapezoidal", print_level=0)
+
+
+@pytest.fixture(scope="module")
+def coarse_pair():
+    problem = min_time_extension("minimal")
+    unguarded = solve(problem, replace(COARSE, guard_hyperextension=False))
+    return problem, unguarded, solve(problem, COARSE)
+
+
+def test_the_unguarded_coarse_control_hyperextends(coarse_pair):
+    _, unguarded, _ = coarse_pair
+    assert unguarded.phi_backoff == 0.0 and unguarded.replay_report is None
+    assert replay(unguarded).min_phi < -2e-4  # measured -5.6e-4 rad
+
+
+def test_guarded_control_keeps_phi_nonnegative_on_the_exact_model(coarse_pair):
+    problem, unguarded, guarded = coarse_pair
+    rep = replay(guarded)
+    assert rep is guarded.replay_report, "the guard's replay is reused, not integrated again"
+    assert rep.success and rep.min_phi >= 0.0
+    overshoot = -replay(unguarded).min_phi
+    # one re-solve: δ = 2·overshoot, and the replay error is near-linear in δ, so it lands ~overshoot short
+    assert guarded.phi_backoff == pytest.approx(2.0 * overshoot, rel=1e-9)
+    assert rep.final_angle == pytest.approx(overshoot, rel=0.2)
+    assert abs(rep.final_angle) < 1e-3
+    # the solved problem says what it solved: φ(T) = δ, φ ≥ δ; the options stay the caller's
+    assert guarded.problem.terminal["phi"] == guarded.phi_backoff
+    assert guarded.problem.bounds["phi"] == (guarded.phi_backoff, None)
+    assert guarded.states["phi"][-1] == pytest.approx(guarded.phi_backoff, abs=1e-9)
+    assert guarded.options == replace(COARSE, mesh=guarded.options.mesh)
+    assert problem.terminal["phi"] == 0.0, "the caller's problem is untouched"
+    assert guarded.status in SUCCESS and guarded.max_constraint_violation < 1e-6
+    # stopping δ = 1.1 mrad short of extension takes less time: measured 0.256391 against 0.256746 s
+    assert guarded.t_final == pytest.approx(unguarded.t_final, rel=3e-3)
+    assert guarded.iterations > unguarded.iterations and guarded.guard_time_s > 0.0
+    assert "re-solved with phi >= 1.1" in guarded.guess
+
+
+def test_backoff_survives_save_and_load(coarse_pair, tmp_path):
+    _, _, guarded = coarse_pair
+    path = tmp_path / "guarded.npz"
+    guarded.save(str(path))
+    back = Solution.load(str(path))
+    assert back.phi_backoff == guarded.phi_backoff and back.problem.terminal["phi"] == guarded.phi_backoff
+    assert back.replay_report is None
+    assert replay(back).min_phi == pytest.approx(guarded.replay_report.min_phi, abs=1e-9)
+
+
+def test_a_failed_resolve_keeps_the_solution_and_counts_its_cost(coarse_pair):
+    _, unguarded, _ = coarse_pair
+
+    def failing(problem, previous):
+        raise SolveFailed("forced", "Restoration_Failed", 7, {}, 0.25)
+
+    out = guard_hyperextension(unguarded, failing)
+    assert out.phi_backoff == 0.0 and out.problem is unguarded.problem
+    assert np.array_equal(out.n, unguarded.n)
+    assert out.iterations == unguarded.iterations + 7
+    assert out.wall_time_s == pytest.approx(unguarded.wall_time_s + 0.25, abs=1e-12)
+    assert "failed: Restoration_Failed, 7 it" in out.guess
+    assert "still goes" in out.guess and out.replay_report.min_phi < 0.0
+
+
+def test_a_control_that_keeps_phi_is_not_resolved():
+    # minimal model, LGR, N = 100: the replay ends 9.0e-6 rad short of extension (measured)
+    sol = solve(min_time_extension("minimal"), CollocationOptions(n_intervals=60, print_level=0))
+    assert sol.phi_backoff == 0.0 and "re-solved" not in sol.guess
+    assert sol.replay_report is not None and sol.replay_report.min_phi >= 0.0
+
+
+def test_backed_off_problem():
+    base = min_time_extension("minimal", target_phi=0.0)
+    p = backed_off(base, 2e-5)
+    assert p.terminal == {"phi": 2e-5, "phi_dot": 0.0} and p.bounds["phi"] == (2e-5, None)
+    assert "backed off by 2e-05 rad" in p.description
+    high = backed_off(min_time_extension("minimal", target_phi=0.3), 2e-5)
+    assert high.terminal["phi"] == 0.3, "a target above the back-off stays"
+    user = backed_off(replace(base, bounds={"phi": (1e-3, 2.0)}), 2e-5)
+    assert user.bounds["phi"] == (1e-3, 2.0), "a stricter user bound stays"
+    free_end = backed_off(max_tendon_force("minimal"), 2e-5)
+    assert "phi" not in free_end.terminal and free_end.bounds["phi"] == (2e-5, None)
+    with pytest.raises(ValueError, match="delta must be > 0"):
+        backed_off(base, 0.0)
+    with pytest.raises(ValueError, match="upper bound is 1e-06 rad"):
+        backed_off(replace(base, bounds={"phi": (None, 1e-6)}, terminal={"phi_dot": 0.0}), 2e-5)
