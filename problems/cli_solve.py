@@ -44,6 +44,11 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--no-continuation", action="store_true", help="solve N >= 150 directly, not from a coarse N/4 solve"
     )
+    p.add_argument(
+        "--no-guard",
+        action="store_true",
+        help="keep the optimum even if its exact-model replay goes past extension (no phi >= 0 back-off)",
+    )
     p.add_argument("--max-iter", type=int, default=3000)
     p.add_argument("--tol", type=float, default=1e-8)
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
@@ -87,6 +92,7 @@ def _options(args: argparse.Namespace, grading: float) -> CollocationOptions:
             mesh_grading=grading if args.grading is None else args.grading,
             adapt_mesh=not args.uniform_mesh,
             continuation=not args.no_continuation,
+            guard_hyperextension=not args.no_guard,
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None

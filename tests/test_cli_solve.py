@@ -36,3 +36,15 @@ def test_uniform_mesh_flag(tmp_path: Path) -> None:
 def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["solve", "min-time", "--nodes", "1"]) == 2
     assert "must be >= 2" in capsys.readouterr().err
+
+
+def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # trapezoidal, N = 20: the unguarded replay goes 5.6e-4 rad past extension (measured)
+    guarded = _solve(tmp_path, "--scheme", "trapezoidal")
+    assert "backed off by 1.1" in capsys.readouterr().out
+    assert guarded["phi_backoff"] == pytest.approx(1.13e-3, rel=0.1)
+    assert guarded["replay"]["min_angle"] >= 0.0
+    assert guarded["replay"]["final_angle"] == pytest.approx(guarded["phi_backoff"] / 2, rel=0.2)
+    plain = _solve(tmp_path, "--scheme", "trapezoidal", "--no-guard")
+    assert plain["phi_backoff"] == 0.0 and plain["guard_seconds"] == 0.0
+    assert plain["replay"]["min_angle"] < -2e-4
