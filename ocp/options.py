@@ -66,16 +66,19 @@ class CollocationOptions:
     ``n_intervals // 4`` intervals, then warm-start the fine mesh (adapted to the coarse solution's control)
     with ``μ₀ = 1e-5``, bound push 1e-5 and bound multipliers ``μ₀/slack`` (``ocp.solve.WARM_IPOPT``). The
     reported iterations and times are the sum of both stages. Measured at N = 200 (LGR): minimal 0.17 s (62
-    iterations) against 1.7 s (256), complete 0.61 s (92) against 2.5 s (139), ``T`` the same to 5e-5
-    relative. At N = 100 from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
+    iterations) against 1.7 s (256), ``T`` the same to 5e-5 relative. The complete model's paths are chaotic
+    (``benchmarks/bench_path_spread.py``): over 8 rounding-level perturbations of the problem, with the guard,
+    111–346 iterations (median 201, 2.2 s) against 161–223 (median 178, 3.2 s) solved directly. At N = 100
+    from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
     Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
     at N = 200, against 208 (4.4 s) solved directly."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
     re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).
-    Measured on minimum-time extension, complete model (LGR, N = 100): replay −6.0e-6 → +6.0e-6 rad, 18 more
-    iterations (0.13 s) and 0.28 s of set-up; a solve whose replay keeps ``φ ≥ 0`` pays only the replay
-    (0.11–0.25 s, kept as ``Solution.replay_report``)."""
+    Measured on minimum-time extension, complete model (LGR, N = 100): replay −6.0e-6 → +6.0e-6 rad, 10–13 more
+    iterations (0.08–0.10 s) and 0.3 s of set-up (a second ``nlpsol``); at N = 200 17–53 iterations. A solve whose
+    replay keeps ``φ ≥ 0`` pays only the replay (0.03–0.1 s; kept as ``Solution.replay_report``, so a later
+    :func:`ocp.replay.replay` costs nothing)."""
     acceptable_tol: float = 1e-3
     acceptable_obj_change_tol: float = 1e-7
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the

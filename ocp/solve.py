@@ -141,7 +141,8 @@ RESOLVE_ACCEPTABLE_ITER = 3
 10: it starts at a converged neighbour. Measured over the 13 hyperextending settings of minimum-time extension (4
 models × 3 schemes × N = 50/100/200): 292 iterations (1.2 s) in all against 410 (2.3 s), complete LGR N = 200 8
 against 31. A primal-dual warm start (IPOPT's multipliers carried over, μ₀ = 1e-7) took 180 iterations but the
-same 1.2 s, and 32 on complete LGR N = 200; not kept, being the more code for no time gained."""
+same 1.2 s, and 32 on complete LGR N = 200; not kept, being the more code for no time gained (one path per
+setting: see ``benchmarks/bench_path_spread.py`` for how far one path can be trusted)."""
 
 
 def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
@@ -169,7 +170,14 @@ def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: An
         total = time.perf_counter() - started
         solve_s = sum(st.wall_time_s for st in stages) + sum(e.wall_time_s for e in failed)
         iterations = sum(st.iterations for st in stages) + sum(e.iterations for e in failed)
-        return replace(best, iterations=iterations, wall_time_s=solve_s, build_time_s=total - solve_s, guess=note)
+        return replace(
+            best,
+            options=replace(options, mesh=best.options.mesh),  # the caller's options, on the mesh solved
+            iterations=iterations,
+            wall_time_s=solve_s,
+            build_time_s=total - solve_s,
+            guess=note,
+        )
 
     try:
         coarse = _solve_once(problem, replace(direct_options, n_intervals=coarse_n, mesh=None), guess)
