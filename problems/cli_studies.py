@@ -30,6 +30,8 @@ TABLE_COLUMNS = (
     "objective",
     "iterations",
     "solve_seconds",
+    "phi_backoff",
+    "replay_final_angle",
     "replay_final_angle_error",
     "replay_min_angle",
 )
@@ -141,6 +143,8 @@ def _convergence(args: argparse.Namespace) -> int:
         "objective",
         "iterations",
         "solve_seconds",
+        "phi_backoff",
+        "replay_final_angle",
         "replay_final_angle_error",
         "replay_min_angle",
     )
@@ -173,7 +177,8 @@ def _sweep(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
     )
     names = [n for n, _ in varies]
-    _print_table(rows, (*names, "status", "final_time", "objective", "iterations", "replay_final_angle_error"))
+    shown = ("status", "final_time", "objective", "iterations", "replay_final_angle", "replay_min_angle")
+    _print_table(rows, (*names, *shown))
     plot_sweep(rows, names, Path(args.out) / "sweep.png", spec.problem)
     failed = sum(not r.get("success") for r in rows)
     print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png; {len(rows) - failed}/{len(rows)} points converged")

@@ -102,7 +102,9 @@ def solve_spec(
 
 
 def solution_row(model: str, sol: Solution | None, error: SolveFailed | None, seconds: float) -> dict[str, Any]:
-    """One table row: model, states, status, T, peak Ft, objective, iterations, times, replay figures."""
+    """One table row: model, states, status, T, peak Ft, objective, iterations, times, the guard's back-off of
+    ``φ ≥ 0`` and the replay figures (``replay_final_angle`` is ``φ_replay(T)``, ``..._error`` its difference from
+    the optimiser's ``φ(T)``)."""
     m = get_model(model)
     row: dict[str, Any] = {"model": m.name, "states": m.n_states}
     if sol is None:
@@ -117,6 +119,8 @@ def solution_row(model: str, sol: Solution | None, error: SolveFailed | None, se
             objective=None,
             solve_seconds=None,
             wall_seconds=seconds,
+            phi_backoff=None,
+            replay_final_angle=None,
             replay_final_angle_error=None,
             replay_min_angle=None,
         )
@@ -132,6 +136,8 @@ def solution_row(model: str, sol: Solution | None, error: SolveFailed | None, se
         objective=sol.objective,
         solve_seconds=sol.wall_time_s,
         wall_seconds=seconds,
+        phi_backoff=sol.phi_backoff,
+        replay_final_angle=rep.final_angle,
         replay_final_angle_error=rep.final_angle_error,
         replay_min_angle=rep.min_phi,
     )

@@ -44,6 +44,8 @@ VALUE_COLUMNS = (
     "peak_tendon_force",
     "iterations",
     "solve_seconds",
+    "phi_backoff",
+    "replay_final_angle",
     "replay_final_angle_error",
     "replay_min_angle",
     "warm_started",
