@@ -77,7 +77,12 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
         overshoot = -report.min_phi
         delta += 2.0 * overshoot
         try:
-            resolved = resolve(backed_off(original.problem, delta), current)
+            problem = backed_off(original.problem, delta)
+        except ValueError as exc:  # an upper bound on φ below δ: nothing to back off into
+            notes.append(f"no back-off possible: {exc}")
+            break
+        try:
+            resolved = resolve(problem, current)
         except SolveFailed as exc:
             iterations += exc.iterations
             wall += exc.wall_time_s

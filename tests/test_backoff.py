@@ -103,3 +103,16 @@ def test_backed_off_problem():
         backed_off(base, 0.0)
     with pytest.raises(ValueError, match="upper bound is 1e-06 rad"):
         backed_off(replace(base, bounds={"phi": (None, 1e-6)}, terminal={"phi_dot": 0.0}), 2e-5)
+
+
+def test_no_room_to_back_off_keeps_the_solution(coarse_pair):
+    # an upper bound on phi below the back-off: the guard says so and returns the solution it has
+    _, unguarded, _ = coarse_pair
+    capped = replace(unguarded, problem=replace(unguarded.problem, bounds={"phi": (None, 1e-6)}, terminal={}))
+
+    def never(problem, previous):
+        raise AssertionError("no re-solve expected")
+
+    out = guard_hyperextension(capped, never)
+    assert out.phi_backoff == 0.0 and out.iterations == unguarded.iterations
+    assert "no back-off possible: cannot back phi off" in out.guess
