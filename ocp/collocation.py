@@ -229,7 +229,9 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
 
     n_points = N * m + 1
     free = problem.free_time
-    n_w = ns * n_points + N + (N if free else 0)
+    frac = options.mesh_fractions()
+    group = np.arange(N) if options.shared_inputs is None else np.asarray(options.shared_inputs)
+    n_w = ns * n_points + int(group[-1]) + 1 + (N if free else 0)
     w = ca.MX.sym("w", n_w)
     lbx, ubx = np.full(n_w, -np.inf), np.full(n_w, np.inf)
     state_index = np.zeros((ns, n_points), dtype=int)
@@ -238,8 +240,11 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
     state_index[:, 0] = np.arange(ns)
     pos = ns
     for k in range(N):
-        control_index[k] = pos
-        pos += 1
+        if k > 0 and group[k] == group[k - 1]:
+            control_index[k] = control_index[k - 1]  # one input shared with the interval before
+        else:
+            control_index[k] = pos
+            pos += 1
         if step_index is not None:
             step_index[k] = pos
             pos += 1
@@ -256,7 +261,6 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
             i = model.index(name)
             lbx[state_index[i, -1]] = ubx[state_index[i, -1]] = value / scale[i]
 
-    frac = options.mesh_fractions()
     if step_index is not None:
         ft = problem.final_time
         assert isinstance(ft, FreeTime)

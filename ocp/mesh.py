@@ -79,3 +79,19 @@ def adapted_mesh(
     cells = CELLS_PER_INTERVAL * n_intervals
     t, dens = error_density(problem, trajectory, control, t_final, cells)
     return tuple(float(v) for v in equidistribute(t, dens, n_intervals))
+
+
+def shared_inputs(fractions: np.ndarray, until: float, min_length: float) -> tuple[int, ...]:
+    """Input number of each interval (``CollocationOptions.shared_inputs``): the intervals that end by ``until``
+    (a fraction of ``T``) share one input until together they span ``min_length`` (a fraction of ``T``); every
+    later interval has its own."""
+    ends = np.cumsum(fractions)
+    ids = np.zeros(fractions.size, dtype=int)
+    span = 0.0
+    for k in range(fractions.size):
+        if k > 0:
+            shared = ends[k] <= until and span < min_length
+            ids[k] = ids[k - 1] if shared else ids[k - 1] + 1
+            span = span if shared else 0.0
+        span += fractions[k]
+    return tuple(int(v) for v in ids)

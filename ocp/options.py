@@ -72,6 +72,22 @@ class CollocationOptions:
     from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
     Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
     at N = 200, against 208 (4.4 s) solved directly."""
+    shared_inputs: tuple[int, ...] | None = None
+    """Which intervals share one neural input: an input number per interval (``0, 0, 0, 1, 2, ...``, each the
+    same as or one more than the one before); ``None`` gives every interval its own. :func:`ocp.solve.mesh_for`
+    sets it with the adapted mesh (see ``min_input_interval``)."""
+    min_input_interval: float = 0.0
+    """Where the adapted mesh is finer than this many average intervals (``T/N``) before the guess' input first
+    changes (the activation onset at t = 0, resolved for the states' sake), consecutive intervals share one input
+    until together they span it; 0 (the default) gives every interval its own input. Why: the input of a
+    0.08 ms interval moves ``T`` in proportion to its length, and L-BFGS was seen creeping on such inputs (0.88
+    → 1) at 1.5e-7 of ``T`` per iteration for up to 200 iterations (complete model, N = 200). Measured at 0.5
+    over 8 rounding-level perturbations each (``benchmarks/bench_path_spread.py``), median iterations against
+    the default: complete N = 50/100/200 44.5/110/134.5 against 61.5/98/201 (N = 200: 1.45 against 2.2 s),
+    minimal 31/58.5/91 against 49.5/56/74 (N = 200: 0.37 against 0.20 s); ``T`` the same to 1e-5. Mixed, so
+    off by default until a larger sample decides. Sharing at the guess' switch as well made the minimal model's
+    N = 100 solves slower (56 → 91 iterations) and ``T`` 6e-5 worse: the optimum's switch moves within those
+    intervals, hence only before the first change."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
     re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).
@@ -109,6 +125,17 @@ class CollocationOptions:
                     f"got {fr.size} values (min {fr.min() if fr.size else float('nan'):g})"
                 )
             object.__setattr__(self, "mesh", tuple(float(v) for v in fr / fr.sum()))
+        if self.shared_inputs is not None:
+            ids = np.asarray(self.shared_inputs)
+            steps = np.diff(ids)
+            if ids.shape != (self.n_intervals,) or ids[0] != 0 or not np.all((steps == 0) | (steps == 1)):
+                raise ValueError(
+                    f"CollocationOptions.shared_inputs must be {self.n_intervals} input numbers starting at 0, each "
+                    f"equal to or one more than the one before, got {len(ids)} values"
+                )
+            object.__setattr__(self, "shared_inputs", tuple(int(v) for v in ids))
+        if not self.min_input_interval >= 0:
+            raise ValueError(f"CollocationOptions.min_input_interval must be >= 0, got {self.min_input_interval!r}")
         if not isinstance(self.lbfgs_history, int) or self.lbfgs_history < 1:
             raise ValueError(f"CollocationOptions.lbfgs_history must be an integer >= 1, got {self.lbfgs_history!r}")
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
@@ -155,5 +182,6 @@ class CollocationOptions:
     def describe(self) -> dict[str, Any]:
         d = {k: v for k, v in vars(self).items() if k != "ipopt_extra"}
         d["mesh"] = None if self.mesh is None else list(self.mesh)
+        d["shared_inputs"] = None if self.shared_inputs is None else list(self.shared_inputs)
         d["ipopt_extra"] = [list(kv) for kv in self.ipopt_extra]
         return d

@@ -284,6 +284,8 @@ def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Solution:
     od["ipopt_extra"] = tuple(tuple(kv) for kv in od.get("ipopt_extra", []))
     if od.get("mesh") is not None:
         od["mesh"] = tuple(od["mesh"])
+    if od.get("shared_inputs") is not None:
+        od["shared_inputs"] = tuple(od["shared_inputs"])
     options = CollocationOptions(**od)
     tau, t_points, x_points, n = (np.asarray(arrays[k], dtype=float) for k in ("tau", "t_points", "x_points", "n"))
     m, N = tau.size - 1, options.n_intervals

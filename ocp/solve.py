@@ -14,7 +14,7 @@ from dynamics import Control, SimulationFailed, simulate
 from .backoff import guard_hyperextension
 from .collocation import Transcription, transcribe
 from .guess import Guess, GuessRun, guess_run, linear_guess, simulation_guess, warm_start_guess
-from .mesh import adapted_mesh
+from .mesh import adapted_mesh, shared_inputs
 from .options import CollocationOptions
 from .problem import MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
 from .solution import Solution, SolveFailed
@@ -93,7 +93,20 @@ def mesh_for(
     else:
         return options, None
     fr = adapted_mesh(problem, traj, control, T, options.n_intervals)
-    return replace(options, mesh=fr), run
+    shared = None
+    if options.min_input_interval > 0:
+        ends = np.cumsum(fr)
+        mids = T * (ends - 0.5 * np.asarray(fr))
+        u = np.array([control(t) for t in mids])
+        changed = np.nonzero(np.abs(u - u[0]) > INPUT_CHANGE)[0]
+        until = float(ends[changed[0] - 1]) if changed.size and changed[0] > 0 else (0.0 if changed.size else 1.0)
+        shared = shared_inputs(np.asarray(fr), until, options.min_input_interval / options.n_intervals)
+    return replace(options, mesh=fr, shared_inputs=shared), run
+
+
+INPUT_CHANGE = 1e-3
+"""A guess' input that moves by more than this from its initial value has "changed" (``mesh_for``'s sharing stops
+before that interval)."""
 
 
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))
@@ -172,7 +185,8 @@ def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: An
         iterations = sum(st.iterations for st in stages) + sum(e.iterations for e in failed)
         return replace(
             best,
-            options=replace(options, mesh=best.options.mesh),  # the caller's options, on the mesh solved
+            # the caller's options, on the mesh solved
+            options=replace(options, mesh=best.options.mesh, shared_inputs=best.options.shared_inputs),
             iterations=iterations,
             wall_time_s=solve_s,
             build_time_s=total - solve_s,

@@ -11,6 +11,7 @@ import pytest
 from ocp import CollocationOptions, replay, solve
 from ocp import mesh as M
 from ocp.guess import guess_run
+from ocp.mesh import shared_inputs
 from ocp.solution import Solution
 from ocp.solve import SUCCESS
 from problems.min_time import min_time_extension
@@ -189,3 +190,24 @@ def test_continuation_solves_directly_when_the_fine_stage_is_worse(minimal_fine,
     sol = S.solve(problem, replace(options, n_intervals=160))
     assert "2.0% worse than the coarse stage, so also solved directly" in sol.guess and sol.guess.endswith("kept)")
     assert sol.t_final == pytest.approx(reference.t_final, rel=2e-4)
+
+
+def test_shared_inputs_before_the_guess_first_changes():
+    # min_input_interval = 0.5: the activation-onset cluster of short intervals shares inputs, nothing after it
+    fr = np.array([0.01, 0.01, 0.01, 0.2, 0.02, 0.02, 0.3, 0.02, 0.41])
+    assert shared_inputs(fr, until=0.25, min_length=0.05) == (0, 0, 0, 0, 1, 2, 3, 4, 5)
+    assert shared_inputs(fr, until=1.0, min_length=0.05) == (0, 0, 0, 0, 1, 1, 1, 2, 2)
+    assert shared_inputs(fr, until=0.0, min_length=0.05) == tuple(range(9))
+    problem = min_time_extension("complete")
+    options = CollocationOptions(n_intervals=40, print_level=0, min_input_interval=0.5)
+    sol = solve(problem, options)
+    ids = np.asarray(sol.options.shared_inputs)
+    assert ids[0] == ids[1] and ids.max() < 39, "the onset intervals share an input"
+    assert np.all(np.diff(ids[ids.size // 2 :]) == 1), "after the onset every interval has its own input"
+    for k in np.nonzero(np.diff(ids) == 0)[0]:
+        assert sol.n[k] == sol.n[k + 1]
+    own = solve(problem, replace(options, min_input_interval=0.0))
+    assert own.options.shared_inputs is None
+    assert sol.t_final == pytest.approx(own.t_final, rel=1e-4)  # measured 0.271645 s both (401 against 301 iterations)
+    with pytest.raises(ValueError, match="shared_inputs must be 3 input numbers"):
+        CollocationOptions(n_intervals=3, shared_inputs=(0, 2, 3))
