@@ -10,12 +10,15 @@ iteration count and IPOPT seconds (guard re-solves included), the spread of ``T`
 and the growth of the median seconds from the smallest to the largest ``N``.
 
 Not a test: ``PYTHONPATH=. python benchmarks/bench_path_spread.py [--models minimal complete] [--nodes 50 100 200]
-[--seeds 8] [--out benchmarks/results]``; writes ``path_spread.csv`` into ``--out``, atomically.
+[--seeds 8] [--option NAME=VALUE ...] [--out benchmarks/results]``; ``--option`` changes a ``CollocationOptions``
+field (a Python literal), so an option is judged on the spread, not on one path. Writes ``path_spread.csv`` into
+``--out``, atomically.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import csv
 import io
 import statistics
@@ -31,14 +34,14 @@ STEP = 1e-12
 """Relative change of the leg mass ``m`` between seeds."""
 
 
-def spread(model: str, N: int, seeds: int) -> dict[str, float | int | str]:
+def spread(model: str, N: int, seeds: int, changes: dict | None = None) -> dict[str, float | int | str]:
     """Solve ``seeds`` perturbed copies of minimum-time extension on ``model`` with ``N`` intervals."""
     base = KneeParameters()
     its, secs, Ts, min_phis, fails = [], [], [], [], 0
     for k in range(seeds):
         problem = min_time_extension(model, replace(base, m=base.m * (1.0 + k * STEP)))
         try:
-            sol = solve(problem, CollocationOptions(n_intervals=N, print_level=0))
+            sol = solve(problem, CollocationOptions(n_intervals=N, print_level=0, **(changes or {})))
         except SolveFailed:
             fails += 1
             continue
@@ -70,8 +73,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--models", nargs="+", default=["minimal", "complete"])
     ap.add_argument("--nodes", nargs="+", type=int, default=[50, 100, 200])
     ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a CollocationOptions change")
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args(argv)
+    changes = {}
+    for item in args.option:
+        name, _, value = item.partition("=")
+        changes[name] = ast.literal_eval(value)
+    if changes:
+        print(f"options changed: {changes}")
     rows = []
     head = (
         f"{'model':9s} {'N':>4s} {'ok':>3s}  {'iterations min/med/max':>22s}  {'solve s min/med/max':>20s}  "
@@ -80,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     print(head)
     for model in args.models:
         for N in args.nodes:
-            r = spread(model, N, args.seeds)
+            r = spread(model, N, args.seeds, changes)
             rows.append(r)
             if not r["solved"]:
                 print(f"{model:9s} {N:4d}   0  all {r['failed']} solves failed")

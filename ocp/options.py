@@ -67,8 +67,9 @@ class CollocationOptions:
     with ``μ₀ = 1e-5``, bound push 1e-5 and bound multipliers ``μ₀/slack`` (``ocp.solve.WARM_IPOPT``). The
     reported iterations and times are the sum of both stages. Measured at N = 200 (LGR): minimal 0.17 s (62
     iterations) against 1.7 s (256), ``T`` the same to 5e-5 relative. The complete model's paths are chaotic
-    (``benchmarks/bench_path_spread.py``): over 8 rounding-level perturbations of the problem, with the guard,
-    111–346 iterations (median 201, 2.2 s) against 161–223 (median 178, 3.2 s) solved directly. At N = 100
+    (``benchmarks/bench_path_spread.py``): over rounding-level perturbations of the problem, with the guard,
+    111–616 iterations (median 190, 2.25 s; 16 perturbations) against 161–223 (median 178, 3.2 s; 8) solved
+    directly. At N = 100
     from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
     Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
     at N = 200, against 208 (4.4 s) solved directly."""
@@ -82,12 +83,14 @@ class CollocationOptions:
     until together they span it; 0 (the default) gives every interval its own input. Why: the input of a
     0.08 ms interval moves ``T`` in proportion to its length, and L-BFGS was seen creeping on such inputs (0.88
     → 1) at 1.5e-7 of ``T`` per iteration for up to 200 iterations (complete model, N = 200). Measured at 0.5
-    over 8 rounding-level perturbations each (``benchmarks/bench_path_spread.py``), median iterations against
-    the default: complete N = 50/100/200 44.5/110/134.5 against 61.5/98/201 (N = 200: 1.45 against 2.2 s),
-    minimal 31/58.5/91 against 49.5/56/74 (N = 200: 0.37 against 0.20 s); ``T`` the same to 1e-5. Mixed, so
-    off by default until a larger sample decides. Sharing at the guess' switch as well made the minimal model's
-    N = 100 solves slower (56 → 91 iterations) and ``T`` 6e-5 worse: the optimum's switch moves within those
-    intervals, hence only before the first change."""
+    over 16 rounding-level perturbations each (``benchmarks/bench_path_spread.py --option
+    min_input_interval=0.5``), median iterations against the default: complete N = 50/100/200 43/110.5/136.5
+    against 63/96/189.5 (N = 200: 1.75 against 2.25 s, slowest 3.5 against 8.1 s), minimal 31/56.5/86.5 against
+    49.5/56/69.5 (N = 200: 0.36 against 0.19 s); ``T`` the same to 1e-5. Sharing in the continuation's fine stage
+    only changed nothing (medians 69.5 and 192.5 at N = 200), so the gain is the coarse solves'. Mixed, so off.
+    Sharing at the guess' switch as well made the minimal model's N = 100 solves slower (56 → 91 iterations)
+    and ``T`` 6e-5 worse: the optimum's switch moves within those intervals, hence only before the first
+    change."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
     re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).
