@@ -34,11 +34,11 @@ STEP = 1e-12
 """Relative change of the leg mass ``m`` between seeds."""
 
 
-def spread(model: str, N: int, seeds: int, changes: dict | None = None) -> dict[str, float | int | str]:
-    """Solve ``seeds`` perturbed copies of minimum-time extension on ``model`` with ``N`` intervals."""
+def spread(model: str, N: int, seeds: int, changes: dict | None = None, first: int = 0) -> dict[str, float | int | str]:
+    """Solve ``seeds`` perturbed copies (k = first, first + 1, ...) of minimum-time extension on ``model``."""
     base = KneeParameters()
     its, secs, Ts, min_phis, fails = [], [], [], [], 0
-    for k in range(seeds):
+    for k in range(first, first + seeds):
         problem = min_time_extension(model, replace(base, m=base.m * (1.0 + k * STEP)))
         try:
             sol = solve(problem, CollocationOptions(n_intervals=N, print_level=0, **(changes or {})))
@@ -73,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--models", nargs="+", default=["minimal", "complete"])
     ap.add_argument("--nodes", nargs="+", type=int, default=[50, 100, 200])
     ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--first-seed", type=int, default=0, help="k of the first perturbation")
     ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a CollocationOptions change")
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args(argv)
@@ -90,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     print(head)
     for model in args.models:
         for N in args.nodes:
-            r = spread(model, N, args.seeds, changes)
+            r = spread(model, N, args.seeds, changes, args.first_seed)
             rows.append(r)
             if not r["solved"]:
                 print(f"{model:9s} {N:4d}   0  all {r['failed']} solves failed")

@@ -103,6 +103,8 @@ class Transcription:
     """``(n_states, N·m + 1)`` indices into the variable vector, point by point."""
     control_index: np.ndarray
     """``(N,)`` indices of ``n_k``."""
+    input_scale: np.ndarray
+    """``(N,)``: ``n_k = w[control_index[k]]·input_scale[k]`` (the same for intervals sharing an input)."""
     step_index: np.ndarray | None
     """``(N,)`` indices of the interval steps ``h_k`` (free final time), or ``None``."""
     state_scale: np.ndarray
@@ -118,7 +120,7 @@ class Transcription:
         """``(states (n_states, N·m + 1), controls (N,), T)`` in physical units."""
         w = np.asarray(w, dtype=float).ravel()
         X = w[self.state_index] * self.state_scale[:, None]
-        U = w[self.control_index]
+        U = w[self.control_index] * self.input_scale
         T = self.time_of(w)
         return X, U, T
 
@@ -131,7 +133,7 @@ class Transcription:
         """The flat, scaled variable vector of physical-unit arrays (for initial guesses)."""
         w = np.zeros(self.lbx.size)
         w[self.state_index] = np.asarray(X) / self.state_scale[:, None]
-        w[self.control_index] = U
+        w[self.control_index] = np.asarray(U) / self.input_scale
         if self.step_index is not None:
             w[self.step_index] = T / self.time_scale
         return np.clip(w, self.lbx, self.ubx)
@@ -255,7 +257,9 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
     lbx[state_index] = (x_lo / scale)[:, None]
     ubx[state_index] = (x_hi / scale)[:, None]
     lbx[state_index[:, 0]] = ubx[state_index[:, 0]] = x0 / scale
-    lbx[control_index], ubx[control_index] = 0.0, 1.0
+    span = np.bincount(group, weights=frac)[group]  # the length of each interval's input (shared or not)
+    input_scale = (1.0 / (N * span)) ** options.input_scaling
+    lbx[control_index], ubx[control_index] = 0.0, 1.0 / input_scale
     for name, value in problem.terminal.items():
         if name in model.state_names:
             i = model.index(name)
@@ -277,7 +281,7 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
 
     # all states as one (ns, n_points) matrix in physical units; the inputs as a row
     Xall = ca.reshape(w[state_index.T.ravel()], ns, n_points) * ca.repmat(ca.DM(scale), 1, n_points)
-    U = w[control_index].T
+    U = (w[control_index] * ca.DM(input_scale)).T
     S = ca.DM(scale)
 
     def evaluate(fun: ca.Function, cols: np.ndarray, ks: np.ndarray) -> list[ca.MX]:
@@ -370,6 +374,7 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
         ubg=ubg,
         state_index=state_index,
         control_index=control_index,
+        input_scale=input_scale,
         step_index=step_index,
         state_scale=scale,
         time_scale=time_scale,

@@ -91,6 +91,10 @@ class CollocationOptions:
     Sharing at the guess' switch as well made the minimal model's N = 100 solves slower (56 → 91 iterations)
     and ``T`` 6e-5 worse: the optimum's switch moves within those intervals, hence only before the first
     change."""
+    input_scaling: float = 0.0
+    """Exponent ``p`` of the input variables' scaling in the NLP: ``n_k = ũ_k·(T/(N·h_k))^p`` with
+    ``0 ≤ ũ_k ≤ (N·h_k/T)^p``, so that the inputs of short intervals move as far per L-BFGS step as the others.
+    0 (unscaled) for the solves you start; the warm-started ones use ``ocp.solve.WARM_INPUT_SCALING``."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
     re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).
@@ -137,6 +141,8 @@ class CollocationOptions:
                     f"equal to or one more than the one before, got {len(ids)} values"
                 )
             object.__setattr__(self, "shared_inputs", tuple(int(v) for v in ids))
+        if not 0 <= self.input_scaling <= 2:
+            raise ValueError(f"CollocationOptions.input_scaling must lie in [0, 2], got {self.input_scaling!r}")
         if not self.min_input_interval >= 0:
             raise ValueError(f"CollocationOptions.min_input_interval must be >= 0, got {self.min_input_interval!r}")
         if not isinstance(self.lbfgs_history, int) or self.lbfgs_history < 1:

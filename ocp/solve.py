@@ -121,6 +121,17 @@ to 1e-6 rad. On cold starts it was mixed (worse for the reduced and the complete
 IPOPT's default."""
 
 
+WARM_INPUT_SCALING = 1.0
+"""``CollocationOptions.input_scaling`` of the warm-started solves (the continuation's fine stage, the guard's
+re-solves). Started at a converged neighbour, L-BFGS was seen creeping for up to 200 iterations on the inputs of
+the shortest intervals (0.88 → 1 at 1.5e-7 of ``T`` per iteration, complete model, N = 200): their gradient and
+step scale with the interval's length. Scaled by ``T/(N·h_k)`` they are not. Measured with
+``benchmarks/bench_path_spread.py``, complete model at N = 200, two batches of 12 perturbations: median 148.5 and
+130.5 iterations (1.32 and 1.10 s) against 189.5 and 196 (2.25 and 2.59 s), slowest 3.9 and 5.1 s against 8.1
+and 13.3 s; minimal N = 200 75 against 69.5, ``T`` unchanged to 1e-5. On cold solves it lost (minimal N = 100 92
+against 56 iterations, complete N = 50 90.5 against 63), so they keep unscaled inputs."""
+
+
 def solve(
     problem: OcpProblem,
     options: CollocationOptions | None = None,
@@ -165,6 +176,7 @@ def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
         continuation=False,
         adapt_mesh=False,
         acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, previous.options.acceptable_iter),
+        input_scaling=WARM_INPUT_SCALING,
         ipopt_extra=WARM_IPOPT + tuple(previous.options.ipopt_extra),
     )
     return _solve_once(problem, options, previous)
@@ -200,7 +212,9 @@ def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: An
         direct = _solve_once(problem, direct_options, guess)
         note = f"{direct.guess} (continuation's coarse stage N={coarse_n} failed: {exc.status}, {exc.iterations} it)"
         return finish(direct, [direct], note)
-    fine_options = replace(direct_options, ipopt_extra=WARM_IPOPT + tuple(options.ipopt_extra))
+    fine_options = replace(
+        direct_options, input_scaling=WARM_INPUT_SCALING, ipopt_extra=WARM_IPOPT + tuple(options.ipopt_extra)
+    )
     try:
         fine = _solve_once(problem, fine_options, coarse)
     except SolveFailed as exc:

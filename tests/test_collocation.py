@@ -10,7 +10,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from dynamics import OUTPUT_UNITS, KneeModel, KneeParameters
-from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MinimizeFinalTime, OcpProblem, solve
+from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MinimizeFinalTime, OcpProblem, solve, transcribe
+from problems.min_time import min_time_extension
 
 U_MAX = 1.0
 DISTANCE = 1.0
@@ -107,3 +108,24 @@ def test_measured_order_matches_declared(scheme, degree, meshes):
     declared = CollocationOptions(scheme=scheme, degree=degree).order
     assert errors[-1] < errors[0]
     assert orders[-1] == pytest.approx(declared, abs=0.5), f"errors {errors}, orders {orders}"
+
+
+def test_input_scaling_changes_the_variables_not_the_problem():
+    # n_k = ũ_k·(T/(N·h_k))^p: the bounds of ũ_k follow the interval's length, and the optimum stays the same
+    problem = min_time_extension("minimal")
+    mesh = tuple(np.linspace(1.0, 4.0, 20) / np.linspace(1.0, 4.0, 20).sum())
+    plain = CollocationOptions(n_intervals=20, mesh=mesh, print_level=0, guard_hyperextension=False)
+    scaled = CollocationOptions(n_intervals=20, mesh=mesh, print_level=0, guard_hyperextension=False, input_scaling=1)
+    trans = transcribe(problem, scaled)
+    fr = np.asarray(mesh)
+    assert np.allclose(trans.ubx[trans.control_index], 20 * fr, rtol=1e-12)
+    U = np.linspace(0.0, 1.0, 20)
+    X = np.ones((problem.model.n_states, trans.state_index.shape[1]))
+    _, U_back, _ = trans.unpack(trans.pack(X, U, 0.25))
+    assert np.allclose(U_back, U, rtol=1e-12, atol=1e-15)
+    a, b = solve(problem, plain), solve(problem, scaled)
+    # measured: T 0.2567868 against 0.2567847 s, n within 9.4e-4 (both stop at IPOPT's acceptable level)
+    assert b.t_final == pytest.approx(a.t_final, rel=5e-5)
+    assert np.max(np.abs(b.n - a.n)) < 5e-3
+    with pytest.raises(ValueError, match="input_scaling must lie in"):
+        CollocationOptions(input_scaling=-1.0)
