@@ -67,9 +67,9 @@ class CollocationOptions:
     with ``μ₀ = 1e-5``, bound push 1e-5 and bound multipliers ``μ₀/slack`` (``ocp.solve.WARM_IPOPT``). The
     reported iterations and times are the sum of both stages. Measured at N = 200 (LGR): minimal 0.17 s (62
     iterations) against 1.7 s (256), ``T`` the same to 5e-5 relative. The complete model's paths are chaotic
-    (``benchmarks/bench_path_spread.py``): over rounding-level perturbations of the problem, with the guard,
-    111–616 iterations (median 190, 2.25 s; 16 perturbations) against 161–223 (median 178, 3.2 s; 8) solved
-    directly. At N = 100
+    (``benchmarks/bench_path_spread.py``): over 16 rounding-level perturbations of the problem, with the guard,
+    96–354 iterations (median 138.5, 1.13 s; before the fine stage scaled its inputs, ``WARM_INPUT_SCALING``,
+    111–616 and 2.25 s) against 161–223 (median 178, 3.2 s; 8 perturbations) solved directly. At N = 100
     from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
     Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
     at N = 200, against 208 (4.4 s) solved directly."""
@@ -94,7 +94,7 @@ class CollocationOptions:
     input_scaling: float = 0.0
     """Exponent ``p`` of the input variables' scaling in the NLP: ``n_k = ũ_k·(T/(N·h_k))^p`` with
     ``0 ≤ ũ_k ≤ (N·h_k/T)^p``, so that the inputs of short intervals move as far per L-BFGS step as the others.
-    0 (unscaled) for the solves you start; the warm-started ones use ``ocp.solve.WARM_INPUT_SCALING``."""
+    0 (unscaled) for the solves you start; the continuation's fine stage uses ``ocp.solve.WARM_INPUT_SCALING``."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
     re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).

@@ -122,14 +122,15 @@ IPOPT's default."""
 
 
 WARM_INPUT_SCALING = 1.0
-"""``CollocationOptions.input_scaling`` of the warm-started solves (the continuation's fine stage, the guard's
-re-solves). Started at a converged neighbour, L-BFGS was seen creeping for up to 200 iterations on the inputs of
-the shortest intervals (0.88 → 1 at 1.5e-7 of ``T`` per iteration, complete model, N = 200): their gradient and
-step scale with the interval's length. Scaled by ``T/(N·h_k)`` they are not. Measured with
-``benchmarks/bench_path_spread.py``, complete model at N = 200, two batches of 12 perturbations: median 148.5 and
-130.5 iterations (1.32 and 1.10 s) against 189.5 and 196 (2.25 and 2.59 s), slowest 3.9 and 5.1 s against 8.1
-and 13.3 s; minimal N = 200 75 against 69.5, ``T`` unchanged to 1e-5. On cold solves it lost (minimal N = 100 92
-against 56 iterations, complete N = 50 90.5 against 63), so they keep unscaled inputs."""
+"""``CollocationOptions.input_scaling`` of the continuation's fine stage (kept in its solution's options, so the
+guard re-solves it with the same variables). Started at a converged neighbour, L-BFGS was seen creeping for up
+to 200 iterations on the inputs of the shortest intervals (0.88 → 1 at 1.5e-7 of ``T`` per iteration, complete
+model, N = 200): their gradient and step scale with the interval's length. Scaled by ``T/(N·h_k)`` they are not.
+Measured with ``benchmarks/bench_path_spread.py``, complete model at N = 200, two batches of 12 perturbations:
+median 148.5 and 130.5 iterations (1.32 and 1.10 s) against 189.5 and 196 (2.25 and 2.59 s), slowest 3.9 and
+5.1 s against 8.1 and 13.3 s; minimal N = 200 75 against 69.5, ``T`` unchanged to 1e-5. On cold solves it lost
+(minimal N = 100 92 against 56 iterations, complete N = 50 90.5 against 63), so they keep unscaled inputs; so
+does the guard's re-solve of a cold solution (complete Hermite–Simpson N = 100: 15 iterations, 305 scaled)."""
 
 
 def solve(
@@ -170,13 +171,13 @@ setting: see ``benchmarks/bench_path_spread.py`` for how far one path can be tru
 
 
 def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
-    """``problem`` on ``previous``' mesh, warm-started from it with :data:`WARM_IPOPT` (the guard's re-solve)."""
+    """``problem`` on ``previous``' mesh and input variables, warm-started from it with :data:`WARM_IPOPT` (the
+    guard's re-solve)."""
     options = replace(
         previous.options,
         continuation=False,
         adapt_mesh=False,
         acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, previous.options.acceptable_iter),
-        input_scaling=WARM_INPUT_SCALING,
         ipopt_extra=WARM_IPOPT + tuple(previous.options.ipopt_extra),
     )
     return _solve_once(problem, options, previous)
@@ -198,7 +199,12 @@ def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: An
         return replace(
             best,
             # the caller's options, on the mesh solved
-            options=replace(options, mesh=best.options.mesh, shared_inputs=best.options.shared_inputs),
+            options=replace(
+                options,
+                mesh=best.options.mesh,
+                shared_inputs=best.options.shared_inputs,
+                input_scaling=best.options.input_scaling,
+            ),
             iterations=iterations,
             wall_time_s=solve_s,
             build_time_s=total - solve_s,
