@@ -13,12 +13,16 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
     """Write a file through ``write(handle)`` into a temporary file beside ``path``, then move it into place.
 
     The target either keeps its old content or gets the complete new one; the temporary file is removed on
-    any error. Parent folders are created.
+    any error. Parent folders are created. The file gets the permissions a plain ``open`` would give it
+    (``0o666`` less the umask; ``mkstemp`` alone leaves ``0o600``).
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         with os.fdopen(fd, "wb") as handle:
             write(handle)
             handle.flush()

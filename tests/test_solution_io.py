@@ -104,3 +104,24 @@ def test_failed_save_leaves_old_file(solution, tmp_path, monkeypatch):
     assert path.read_bytes() == before
     assert zipfile.is_zipfile(path)
     assert [p.name for p in tmp_path.iterdir()] == ["sol.npz"]
+
+
+def test_atomic_write_keeps_the_old_file_on_error_and_gives_plain_permissions(tmp_path):
+    import os
+
+    from ocp.atomic import write_atomic, write_text_atomic
+
+    target = tmp_path / "sub" / "out.txt"
+    write_text_atomic(target, "first")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+
+    def broken(handle):
+        handle.write(b"half")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError, match="disk full"):
+        write_atomic(target, broken)
+    assert target.read_text() == "first"
+    assert [p.name for p in target.parent.iterdir()] == ["out.txt"], "no temporary file left behind"
