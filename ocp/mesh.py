@@ -81,16 +81,24 @@ def adapted_mesh(
     return tuple(float(v) for v in equidistribute(t, dens, n_intervals))
 
 
-def shared_inputs(fractions: np.ndarray, until: float, min_length: float) -> tuple[int, ...]:
-    """Input number of each interval (``CollocationOptions.shared_inputs``): the intervals that end by ``until``
-    (a fraction of ``T``) share one input until together they span ``min_length`` (a fraction of ``T``); every
-    later interval has its own."""
-    ends = np.cumsum(fractions)
+INPUT_CHANGE = 1e-3
+"""A guess' input that moves by more than this from its initial value has "changed" (:func:`shared_inputs`)."""
+
+
+def shared_inputs(fractions: np.ndarray, control: Control, t_final: float, min_length: float) -> tuple[int, ...]:
+    """Input number of each interval (``CollocationOptions.shared_inputs``): the intervals before the first one on
+    which ``control`` (the guess' input, at the interval's midpoint) differs from its initial value share one input
+    until together they span ``min_length`` (a fraction of ``T``); every later interval has its own."""
+    fractions = np.asarray(fractions, dtype=float)
+    starts = np.concatenate([[0.0], np.cumsum(fractions)[:-1]])
+    u = np.array([control(t_final * (s + 0.5 * f)) for s, f in zip(starts, fractions, strict=True)])
+    changed = np.nonzero(np.abs(u - u[0]) > INPUT_CHANGE)[0]
+    first_changed = int(changed[0]) if changed.size else fractions.size
     ids = np.zeros(fractions.size, dtype=int)
     span = 0.0
     for k in range(fractions.size):
         if k > 0:
-            shared = ends[k] <= until and span < min_length
+            shared = k < first_changed and span < min_length
             ids[k] = ids[k - 1] if shared else ids[k - 1] + 1
             span = span if shared else 0.0
         span += fractions[k]

@@ -67,7 +67,9 @@ DEFAULTS = ("cvodes", 1e-10, 1e-11)
 """``replay``'s integrator, relative tolerance and absolute-tolerance scale."""
 
 
-def replay(solution: Solution, method: str = "cvodes", rtol: float = 1e-10, atol_scale: float = 1e-11) -> ReplayReport:
+def replay(
+    solution: Solution, method: str = DEFAULTS[0], rtol: float = DEFAULTS[1], atol_scale: float = DEFAULTS[2]
+) -> ReplayReport:
     """Replay ``solution``'s control on the exact model (see the module docstring).
 
     With the default integrator settings, a replay the solve already made (``solution.replay_report``, from the

@@ -95,18 +95,8 @@ def mesh_for(
     fr = adapted_mesh(problem, traj, control, T, options.n_intervals)
     shared = None
     if options.min_input_interval > 0:
-        ends = np.cumsum(fr)
-        mids = T * (ends - 0.5 * np.asarray(fr))
-        u = np.array([control(t) for t in mids])
-        changed = np.nonzero(np.abs(u - u[0]) > INPUT_CHANGE)[0]
-        until = float(ends[changed[0] - 1]) if changed.size and changed[0] > 0 else (0.0 if changed.size else 1.0)
-        shared = shared_inputs(np.asarray(fr), until, options.min_input_interval / options.n_intervals)
+        shared = shared_inputs(np.asarray(fr), control, T, options.min_input_interval / options.n_intervals)
     return replace(options, mesh=fr, shared_inputs=shared), run
-
-
-INPUT_CHANGE = 1e-3
-"""A guess' input that moves by more than this from its initial value has "changed" (``mesh_for``'s sharing stops
-before that interval)."""
 
 
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))

@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from dynamics import Burst
 from ocp import CollocationOptions, replay, solve
 from ocp import mesh as M
 from ocp.guess import guess_run
@@ -195,9 +196,10 @@ def test_continuation_solves_directly_when_the_fine_stage_is_worse(minimal_fine,
 def test_shared_inputs_before_the_guess_first_changes():
     # min_input_interval = 0.5: the activation-onset cluster of short intervals shares inputs, nothing after it
     fr = np.array([0.01, 0.01, 0.01, 0.2, 0.02, 0.02, 0.3, 0.02, 0.41])
-    assert shared_inputs(fr, until=0.25, min_length=0.05) == (0, 0, 0, 0, 1, 2, 3, 4, 5)
-    assert shared_inputs(fr, until=1.0, min_length=0.05) == (0, 0, 0, 0, 1, 1, 1, 2, 2)
-    assert shared_inputs(fr, until=0.0, min_length=0.05) == tuple(range(9))
+    # the input drops at t = 0.24 (interval 4 onwards): sharing stops there
+    assert shared_inputs(fr, Burst(0.0, 0.24), 1.0, min_length=0.05) == (0, 0, 0, 0, 1, 2, 3, 4, 5)
+    assert shared_inputs(fr, Burst(0.0, 2.0), 1.0, min_length=0.05) == (0, 0, 0, 0, 1, 1, 1, 2, 2)
+    assert shared_inputs(fr, Burst(0.0, 0.012), 1.0, min_length=0.05) == tuple(range(9))
     problem = min_time_extension("complete")
     options = CollocationOptions(n_intervals=40, print_level=0, min_input_interval=0.5)
     sol = solve(problem, options)
