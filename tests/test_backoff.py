@@ -82,7 +82,7 @@ def test_a_failed_resolve_keeps_the_solution_and_counts_its_cost(coarse_pair):
 
 
 def test_a_control_that_keeps_phi_is_not_resolved():
-    # minimal model, LGR, N = 100: the replay ends 9.0e-6 rad short of extension (measured)
+    # minimal model, LGR, N = 60: the replay ends 6.9e-6 rad short of extension (measured)
     sol = solve(min_time_extension("minimal"), CollocationOptions(n_intervals=60, print_level=0))
     assert sol.phi_backoff == 0.0 and "re-solved" not in sol.guess
     assert sol.replay_report is not None and sol.replay_report.min_phi >= 0.0
