@@ -71,6 +71,9 @@ class Solution:
     ``T`` [s], a final value, or an integral), ``wall_time_s`` (the IPOPT call), ``build_time_s``
     (transcription and solver set-up), ``max_constraint_violation`` (recomputed at the returned point, in the
     scaled NLP units, bounds included), ``min_phi`` (over 20 points per interval of the interpolant).
+    ``multipliers`` are IPOPT's bound and constraint multipliers at the returned point (``lam_x``, ``lam_g``, in the
+    NLP's own variable and constraint order), kept only to warm-start the hyperextension guard's re-solve; they are
+    not written to solution files.
     """
 
     problem: OcpProblem
@@ -93,6 +96,7 @@ class Solution:
     phi_backoff: float = 0.0
     guard_time_s: float = 0.0
     replay_report: Any = field(default=None, repr=False)
+    multipliers: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     # --- arrays by name ---------------------------------------------------------------------------
     @property

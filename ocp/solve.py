@@ -155,22 +155,38 @@ RESOLVE_ACCEPTABLE_ITER = 3
 """The guard's re-solve stops after 3 acceptable iterations in a row, not ``CollocationOptions.acceptable_iter``'s
 10: it starts at a converged neighbour. Measured over the 13 hyperextending settings of minimum-time extension (4
 models × 3 schemes × N = 50/100/200): 292 iterations (1.2 s) in all against 410 (2.3 s), complete LGR N = 200 8
-against 31. A primal-dual warm start (IPOPT's multipliers carried over, μ₀ = 1e-7) took 180 iterations but the
-same 1.2 s, and 32 on complete LGR N = 200; not kept, being the more code for no time gained (one path per
-setting: see ``benchmarks/bench_path_spread.py`` for how far one path can be trusted)."""
+against 31 (one path per setting)."""
+
+WARM_DUAL_IPOPT = (
+    ("warm_start_init_point", "yes"),
+    ("warm_start_bound_push", 1e-9),
+    ("warm_start_bound_frac", 1e-9),
+    ("warm_start_slack_bound_push", 1e-9),
+    ("warm_start_slack_bound_frac", 1e-9),
+    ("warm_start_mult_bound_push", 1e-9),
+)
+"""IPOPT settings of the guard's re-solve when the solution it guards carries its multipliers: a primal-dual warm
+start (IPOPT's ``lam_x``/``lam_g`` carried over, the point pushed at most 1e-9 into its bounds). The re-solved
+problem differs by a back-off of ~1e-5 rad, so the solution's multipliers are nearly the new ones. Started primal
+only (:data:`WARM_IPOPT`), the dual infeasibility at iteration 0 was ~19 and IPOPT took 17–63 iterations (median
+~40, 0.35 s) to rebuild the multipliers; carried over, 4–20 (median ~10, 0.1 s), with the same back-off and ``T``
+to 1e-6 (complete model, LGR N = 200, 15 of 16 rounding-level perturbations hyperextending,
+``benchmarks/bench_path_spread.py``). A solution read from a file has no multipliers and gets
+:data:`WARM_IPOPT`."""
 
 
 def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
-    """``problem`` on ``previous``' mesh and input variables, warm-started from it with :data:`WARM_IPOPT` (the
-    guard's re-solve)."""
+    """``problem`` on ``previous``' mesh and input variables, warm-started from it (the guard's re-solve): primal-dual
+    with :data:`WARM_DUAL_IPOPT` when ``previous`` carries its multipliers, primal only with :data:`WARM_IPOPT`."""
+    warm = WARM_IPOPT if previous.multipliers is None else WARM_DUAL_IPOPT
     options = replace(
         previous.options,
         continuation=False,
         adapt_mesh=False,
         acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, previous.options.acceptable_iter),
-        ipopt_extra=WARM_IPOPT + tuple(previous.options.ipopt_extra),
+        ipopt_extra=warm + tuple(previous.options.ipopt_extra),
     )
-    return _solve_once(problem, options, previous)
+    return _solve_once(problem, options, previous, previous.multipliers)
 
 
 def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:
@@ -261,7 +277,14 @@ uses only to recompute multipliers after the solve (IPOPT's own ``lam_x``/``lam_
 caller reads them): it was 58 % of the solver build, complete model N = 100 0.65 → 0.27 s."""
 
 
-def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:
+def _solve_once(
+    problem: OcpProblem,
+    options: CollocationOptions,
+    guess: Any,
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Solution:
+    """One IPOPT solve on one mesh; ``multipliers`` (``lam_x``, ``lam_g`` of an NLP of the same layout) start its
+    duals, with ``options`` carrying :data:`WARM_DUAL_IPOPT`."""
     started = time.perf_counter()
     options, run = mesh_for(problem, options, guess)
     trans = transcribe(problem, options)
@@ -275,7 +298,16 @@ def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) ->
     )
     build = time.perf_counter() - started
     t0 = time.perf_counter()
-    res = solver(x0=w0, lbx=trans.lbx, ubx=trans.ubx, lbg=trans.lbg, ubg=trans.ubg)
+    duals = {}
+    if multipliers is not None:
+        lam_x, lam_g = multipliers
+        if lam_x.shape != (trans.lbx.size,) or lam_g.shape != (trans.lbg.size,):
+            raise ValueError(
+                f"multipliers of {lam_x.size} variables and {lam_g.size} constraints cannot start an NLP of "
+                f"{trans.lbx.size} variables and {trans.lbg.size} constraints"
+            )
+        duals = {"lam_x0": lam_x, "lam_g0": lam_g}
+    res = solver(x0=w0, lbx=trans.lbx, ubx=trans.ubx, lbg=trans.lbg, ubg=trans.ubg, **duals)
     wall = time.perf_counter() - t0
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
@@ -312,6 +344,7 @@ def _solve_once(problem: OcpProblem, options: CollocationOptions, guess: Any) ->
         max_constraint_violation=violation,
         guess=g0.source,
         ipopt_objective=f,
+        multipliers=(np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel()),
     )
     phi = sol.output("phi", sol.dense_times())
     object.__setattr__(sol, "min_phi", float(phi.min()))

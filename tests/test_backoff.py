@@ -3,6 +3,7 @@ re-solved with ``φ ≥ 0`` backed off, until the replay keeps ``φ ≥ 0``."""
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import replace
 
 import numpy as np
@@ -116,3 +117,22 @@ def test_no_room_to_back_off_keeps_the_solution(coarse_pair):
     out = guard_hyperextension(capped, never)
     assert out.phi_backoff == 0.0 and out.iterations == unguarded.iterations
     assert "no back-off possible: cannot back phi off" in out.guess
+
+
+def test_the_resolve_starts_from_the_solution_multipliers(coarse_pair, tmp_path):
+    # the guard's re-solve is primal-dual warm-started from the multipliers of the solution it guards; started
+    # primal only (as from a solution file, which keeps none) it must land on the same backed-off optimum
+    problem, unguarded, guarded = coarse_pair
+    solve_module = importlib.import_module("ocp.solve")
+    lam_x, lam_g = unguarded.multipliers
+    n_w = unguarded.x_points.size + unguarded.n.size + unguarded.n_intervals  # states, inputs, steps
+    assert lam_x.shape == (n_w,) and lam_g.ndim == 1 and np.all(np.isfinite(lam_g))
+    path = tmp_path / "unguarded.npz"
+    unguarded.save(str(path))
+    assert Solution.load(str(path)).multipliers is None
+    primal = guard_hyperextension(replace(unguarded, multipliers=None), solve_module._warm_resolve)
+    assert primal.phi_backoff == guarded.phi_backoff
+    assert primal.t_final == pytest.approx(guarded.t_final, rel=1e-6)
+    assert primal.replay_report.min_phi >= 0.0 and guarded.replay_report.min_phi >= 0.0
+    with pytest.raises(ValueError, match=f"multipliers of {n_w - 1} variables"):
+        solve_module._warm_resolve(backed_off(problem, 1e-3), replace(unguarded, multipliers=(lam_x[1:], lam_g)))
