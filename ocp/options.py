@@ -37,6 +37,13 @@ class CollocationOptions:
     max_iter: int = 3000
     print_level: int = 5
     linear_solver: str = "mumps"
+    mumps_pivot_order: int = 0
+    """MUMPS' fill-reducing ordering (its ICNTL(7); IPOPT's ``mumps_pivot_order``; used only with
+    ``linear_solver="mumps"``): 0 AMD, 2 AMF, 3 SCOTCH, 4 PORD, 5 METIS, 6 QAMD, 7 MUMPS' automatic choice (IPOPT's
+    default). Measured per iteration over 40 iterations of the complete model (cold LGR): N = 50/100/200 2.9/3.8/12.7
+    ms with AMD against 3.0/6.6/16.4 ms with 7; QAMD the same as AMD, METIS 3.7/5.0/12.2. Over 16 perturbations
+    (``benchmarks/bench_path_spread.py``) median 0.92 against 0.97 s at N = 200, 0.55 against 0.62 s at N = 100;
+    minimal model 0.15 against 0.16 s at N = 100."""
     mu_strategy: str = "adaptive"
     control_regularization: float = 1e-6
     """Weight of ``Σ (n_k − n_{k−1})²`` added to the scaled objective, against chattering on flat arcs; the
@@ -103,11 +110,16 @@ class CollocationOptions:
     replay keeps ``φ ≥ 0`` pays only the replay (0.03–0.1 s; kept as ``Solution.replay_report``, so a later
     :func:`ocp.replay.replay` costs nothing)."""
     acceptable_tol: float = 1e-3
-    acceptable_obj_change_tol: float = 1e-7
+    acceptable_obj_change_tol: float = 1e-6
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the
     objective changes by less than this (relative), the dual infeasibility is below ``acceptable_tol`` and the
     constraints and complementarity hold to 1e-6. Without it L-BFGS crept on for 1500–2300 iterations at
-    μ = 1e-11 on some meshes, changing ``T`` by 6e-5 relative (dual infeasibility stuck at 1.6e-4)."""
+    μ = 1e-11 on some meshes, changing ``T`` by 6e-5 relative (dual infeasibility stuck at 1.6e-4). At 1e-7 the
+    complete model's slow paths still crept (``T`` falling 1.5e-7 relative per iteration for up to 250
+    iterations); 1e-6 stops them. Measured with ``benchmarks/bench_path_spread.py`` (complete model, two batches
+    of 16 perturbations, with ``mumps_pivot_order = 0``): median N = 200 0.82 and 0.81 s against 0.92 and 0.97 s
+    at 1e-7, slowest 1.7 and 2.4 s against 1.8 and 5.1 s, the 1 236-iteration N = 50 crawl gone (109 at most);
+    median ``T`` the same to 1e-6 relative, below its spread over the perturbations (3e-5)."""
     acceptable_iter: int = 10
     ipopt_extra: tuple[tuple[str, Any], ...] = ()
 
@@ -145,6 +157,11 @@ class CollocationOptions:
             raise ValueError(f"CollocationOptions.input_scaling must lie in [0, 2], got {self.input_scaling!r}")
         if not self.min_input_interval >= 0:
             raise ValueError(f"CollocationOptions.min_input_interval must be >= 0, got {self.min_input_interval!r}")
+        if self.mumps_pivot_order not in (0, 2, 3, 4, 5, 6, 7):
+            raise ValueError(
+                "CollocationOptions.mumps_pivot_order must be one of 0, 2, 3, 4, 5, 6, 7 (1 is a user-given order), "
+                f"got {self.mumps_pivot_order!r}"
+            )
         if not isinstance(self.lbfgs_history, int) or self.lbfgs_history < 1:
             raise ValueError(f"CollocationOptions.lbfgs_history must be an integer >= 1, got {self.lbfgs_history!r}")
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
@@ -185,6 +202,8 @@ class CollocationOptions:
             "acceptable_compl_inf_tol": 1e-6,
             "sb": "yes",
         }
+        if self.linear_solver == "mumps":
+            opts["mumps_pivot_order"] = self.mumps_pivot_order
         opts.update(dict(self.ipopt_extra))
         return opts
 

@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 
 from dynamics import OUTPUT_UNITS, KneeModel, KneeParameters
 from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MinimizeFinalTime, OcpProblem, solve, transcribe
+from ocp.solve import SUCCESS
 from problems.min_time import min_time_extension
 
 U_MAX = 1.0
@@ -129,3 +130,18 @@ def test_input_scaling_changes_the_variables_not_the_problem():
     assert np.max(np.abs(b.n - a.n)) < 5e-3
     with pytest.raises(ValueError, match="input_scaling must lie in"):
         CollocationOptions(input_scaling=-1.0)
+
+
+def test_mumps_pivot_order_reaches_ipopt_and_is_checked():
+    # the ordering changes only the rounding of MUMPS' factors: AMD (the default) and MUMPS' automatic choice
+    # reach the same optimum (measured: minimal LGR N = 30, T = 0.2560911 s both, 22 iterations)
+    assert CollocationOptions().ipopt_options()["mumps_pivot_order"] == 0
+    assert "mumps_pivot_order" not in CollocationOptions(linear_solver="ma27").ipopt_options()
+    problem = min_time_extension("minimal")
+    runs = [
+        solve(problem, CollocationOptions(n_intervals=30, print_level=0, mumps_pivot_order=order)) for order in (0, 7)
+    ]
+    assert runs[0].t_final == pytest.approx(runs[1].t_final, rel=1e-5)
+    assert all(r.status in SUCCESS for r in runs)
+    with pytest.raises(ValueError, match="mumps_pivot_order must be one of 0, 2, 3, 4, 5, 6, 7"):
+        CollocationOptions(mumps_pivot_order=1)
