@@ -75,8 +75,10 @@ class CollocationOptions:
     reported iterations and times are the sum of both stages. Measured at N = 200 (LGR): minimal 0.17 s (62
     iterations) against 1.7 s (256), ``T`` the same to 5e-5 relative. The complete model's paths are chaotic
     (``benchmarks/bench_path_spread.py``): over 16 rounding-level perturbations of the problem, with the guard,
-    96–354 iterations (median 138.5, 1.13 s; before the fine stage scaled its inputs, ``WARM_INPUT_SCALING``,
-    111–616 and 2.25 s) against 161–223 (median 178, 3.2 s; 8 perturbations) solved directly. At N = 100
+    89–190 iterations (median 127, 0.86 s; with MUMPS' default ordering, the 1e-7 acceptable stop and a primal
+    guard re-solve 96–354 and 1.05 s; before the fine stage scaled its inputs, ``WARM_INPUT_SCALING``, 111–616 and
+    2.25 s) against 161–223 (median 178, 3.2 s; 8 perturbations, the older settings) solved directly; with the
+    coarse stage at N/8 or N/6 instead of N/4, medians 1.10/1.22 s and 0.99/0.99 s (two batches). At N = 100
     from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
     Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
     at N = 200, against 208 (4.4 s) solved directly."""
@@ -104,9 +106,10 @@ class CollocationOptions:
     0 (unscaled) for the solves you start; the continuation's fine stage uses ``ocp.solve.WARM_INPUT_SCALING``."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
-    re-solve warm on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot (:mod:`ocp.backoff`).
-    Measured on minimum-time extension, complete model (LGR, N = 100): replay −6.0e-6 → +6.0e-6 rad, 10–13 more
-    iterations (0.08–0.10 s) and 0.3 s of set-up (a second ``nlpsol``); at N = 200 17–53 iterations. A solve whose
+    re-solve warm (primal-dual) on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot
+    (:mod:`ocp.backoff`). Measured on minimum-time extension, complete model (LGR, N = 100): replay −6.0e-6 →
+    +6.0e-6 rad, 5 more iterations (0.04 s) and 0.3 s of set-up (a second ``nlpsol``); at N = 200 4–20 iterations
+    over 16 perturbations (17–63 started primal only). A solve whose
     replay keeps ``φ ≥ 0`` pays only the replay (0.03–0.1 s; kept as ``Solution.replay_report``, so a later
     :func:`ocp.replay.replay` costs nothing)."""
     acceptable_tol: float = 1e-3
