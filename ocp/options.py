@@ -119,10 +119,11 @@ class CollocationOptions:
     constraints and complementarity hold to 1e-6. Without it L-BFGS crept on for 1500–2300 iterations at
     μ = 1e-11 on some meshes, changing ``T`` by 6e-5 relative (dual infeasibility stuck at 1.6e-4). At 1e-7 the
     complete model's slow paths still crept (``T`` falling 1.5e-7 relative per iteration for up to 250
-    iterations); 1e-6 stops them. Measured with ``benchmarks/bench_path_spread.py`` (complete model, two batches
-    of 16 perturbations, with ``mumps_pivot_order = 0``): median N = 200 0.82 and 0.81 s against 0.92 and 0.97 s
-    at 1e-7, slowest 1.7 and 2.4 s against 1.8 and 5.1 s, the 1 236-iteration N = 50 crawl gone (109 at most);
-    median ``T`` the same to 1e-6 relative, below its spread over the perturbations (3e-5)."""
+    iterations); 1e-6 stops them. Measured with ``benchmarks/bench_path_spread.py`` (complete model, AMD
+    ordering): on 16 perturbations median N = 200 0.82 against 0.92 s at 1e-7, slowest 1.7 against 1.8 s; on 16
+    others 0.81 s, slowest 2.4 s, against 0.97 and 5.1 s at 1e-7 with MUMPS' own ordering, and the 1 236-iteration
+    N = 50 crawl gone (109 at most); median ``T`` the same to 1e-6 relative, below its spread over the
+    perturbations (3e-5)."""
     acceptable_iter: int = 10
     ipopt_extra: tuple[tuple[str, Any], ...] = ()
 
