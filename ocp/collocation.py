@@ -23,9 +23,15 @@ state's typical magnitude and the defects by the same scales; they are laid out 
 ``T_k``, then the states of the interval's points) so that the KKT matrix is banded.
 
 Every state, at every point of every interval, carries the bounds ``φ ≥ 0``, (where ``a`` is a state)
-``0 ≤ a ≤ 1`` and the model's own sign conditions (the reduced model's ``Ft ≥ 0``); ``lm``, where it is a
-state, is kept where the force–length curve is positive (``|lm/lmopt − 1| < 0.95·w``), the region where the
-model is meaningful.
+``0 ≤ a ≤ 1``; ``lm``, where it is a state, is kept where the force–length curve is positive
+(``|lm/lmopt − 1| < 0.95·w``), the region where the model is meaningful. The model's own sign conditions (the
+reduced model's ``Ft ≥ 0``) hold at the mesh nodes only: between them the collocation polynomial may dip below 0
+by its transcription error (measured: −0.016 N against a 1575 N peak, reduced model, LGR-3, N = 200), where the
+model stays defined (compression stiffness ``kc``). Bounded at the interior points too, the degree-3 polynomial of
+the force rising from 0 touched the bound at the first Radau point of the first 41 µs interval, and the optimum
+stopped that interval's input at 0.46 instead of 1: a spurious optimum (``T`` 0.248449 against 0.248425 s at
+N = 100) that took 265–784 iterations (median 430, 4.1 s, 12 perturbations); with node bounds 58–160 iterations
+(0.37–0.95 s, ``T`` 0.248432 s, as Hermite–Simpson and trapezoidal at N = 200).
 """
 
 from __future__ import annotations
@@ -256,6 +262,12 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
 
     lbx[state_index] = (x_lo / scale)[:, None]
     ubx[state_index] = (x_hi / scale)[:, None]
+    interior = np.ones(n_points, dtype=bool)
+    interior[::m] = False
+    for name in model.nonnegative:  # sign conditions at the mesh nodes only (module docstring); a user's bound stays
+        user_lo = problem.bounds.get(name, (None, None))[0]
+        lo = -np.inf if user_lo is None else user_lo / scale[model.index(name)]
+        lbx[state_index[model.index(name), interior]] = lo
     lbx[state_index[:, 0]] = ubx[state_index[:, 0]] = x0 / scale
     span = np.bincount(group, weights=frac)[group]  # the length of each interval's input (shared or not)
     input_scale = (1.0 / (N * span)) ** options.input_scaling

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -145,3 +146,24 @@ def test_mumps_pivot_order_reaches_ipopt_and_is_checked():
     assert all(r.status in SUCCESS for r in runs)
     with pytest.raises(ValueError, match="mumps_pivot_order must be one of 0, 2, 3, 4, 5, 6, 7"):
         CollocationOptions(mumps_pivot_order=1)
+
+
+def test_sign_conditions_hold_at_the_mesh_nodes():
+    # the reduced model's Ft >= 0 is bounded at the mesh nodes, not at interior collocation points: bounded there
+    # too, the first interval's input stopped at 0.46 (a spurious optimum, T 0.248449 s at LGR-3 N = 200)
+    problem = min_time_extension("reduced")
+    options = CollocationOptions(n_intervals=200, print_level=0)
+    trans = transcribe(problem, replace(options, mesh=tuple(np.full(200, 1 / 200))))
+    i_ft = problem.model.index("Ft")
+    lo = trans.lbx[trans.state_index[i_ft]]
+    assert np.all(lo[3::3] == 0.0) and np.all(np.isneginf(np.delete(lo, np.arange(0, lo.size, 3))))
+    user = transcribe(replace(problem, bounds={"Ft": (-2.0, None)}), replace(options, mesh=trans.options.mesh))
+    assert np.allclose(user.lbx[user.state_index[i_ft, 1:3]], -2.0 / trans.state_scale[i_ft])
+    sol = solve(problem, options)
+    ft = sol.x_points[i_ft]
+    assert sol.n[0] > 0.999, "full excitation from the first interval on"
+    # measured: T = 0.248432 s (Hermite-Simpson and trapezoidal at N = 200: 0.248431, 0.248432 s; LGR-3 N = 100
+    # 0.248425 s), interior Ft down to -0.016 N against a 1575 N peak, nodes >= 0
+    assert sol.t_final == pytest.approx(0.248432, rel=5e-5)
+    assert ft[::3].min() >= -1e-9 and ft.min() > -1.0
+    assert sol.replay_report.min_phi >= 0.0
