@@ -201,12 +201,14 @@ def point_times(fractions: np.ndarray, tau: np.ndarray, T: float) -> np.ndarray:
     return T * np.concatenate([[0.0], inner.ravel()])
 
 
-def _state_bounds(problem: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
+def _state_bounds(problem: OcpProblem, node: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the states at a mesh node (``node``) or at an interior collocation point, where
+    the model's sign conditions do not apply (module docstring)."""
     model, p = problem.model, problem.params
     lo = np.full(model.n_states, -np.inf)
     hi = np.full(model.n_states, np.inf)
     lo[model.index("phi")] = 0.0
-    for name in model.nonnegative:
+    for name in model.nonnegative if node else ():
         lo[model.index(name)] = 0.0
     if "a" in model.state_names:
         lo[model.index("a")], hi[model.index("a")] = 0.0, 1.0
@@ -233,6 +235,7 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
     p = ca.DM(problem.params.vector())
     scale = np.array([STATE_SCALE[s] for s in model.state_names])
     x_lo, x_hi = _state_bounds(problem)
+    inner_lo, inner_hi = _state_bounds(problem, node=False)
     x0 = problem.initial_state()
 
     n_points = N * m + 1
@@ -260,14 +263,10 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
             state_index[:, k * m + j] = np.arange(pos, pos + ns)
             pos += ns
 
-    lbx[state_index] = (x_lo / scale)[:, None]
-    ubx[state_index] = (x_hi / scale)[:, None]
-    interior = np.ones(n_points, dtype=bool)
-    interior[::m] = False
-    for name in model.nonnegative:  # sign conditions at the mesh nodes only (module docstring); a user's bound stays
-        user_lo = problem.bounds.get(name, (None, None))[0]
-        lo = -np.inf if user_lo is None else user_lo / scale[model.index(name)]
-        lbx[state_index[model.index(name), interior]] = lo
+    lbx[state_index] = (inner_lo / scale)[:, None]
+    ubx[state_index] = (inner_hi / scale)[:, None]
+    lbx[state_index[:, ::m]] = (x_lo / scale)[:, None]
+    ubx[state_index[:, ::m]] = (x_hi / scale)[:, None]
     lbx[state_index[:, 0]] = ubx[state_index[:, 0]] = x0 / scale
     span = np.bincount(group, weights=frac)[group]  # the length of each interval's input (shared or not)
     input_scale = (1.0 / (N * span)) ** options.input_scaling
