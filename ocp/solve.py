@@ -100,8 +100,10 @@ def mesh_for(
 
 
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))
-"""IPOPT settings of a solve warm-started from a converged neighbour (the continuation's fine stage, the
-hyperextension guard's re-solves): start near its central path.
+"""IPOPT settings of a solve warm-started from a converged neighbour's primal point (the continuation's fine stage;
+the guard's re-solve of a solution without multipliers, else :data:`WARM_DUAL_IPOPT`): start near its central path.
+Under ``mu_strategy = adaptive`` IPOPT does not use ``mu_init`` as its first barrier parameter; it enters only through
+``bound_mult_init_method = mu-based``.
 
 ``bound_mult_init_method = mu-based`` starts each bound multiplier at ``mu_init/slack`` instead of IPOPT's 1, which
 with ``mu_init = 1e-5`` put every inactive bound far off the central path (complementarity ~1 against 1e-5) and
@@ -273,8 +275,9 @@ def _loss(solution: Solution, reference: Solution) -> float:
 
 NLPSOL_OPTIONS = {"print_time": False, "error_on_fail": False, "no_nlp_grad": True}
 """CasADi's own options of every solver. ``no_nlp_grad`` skips building the Lagrangian-gradient function CasADi
-uses only to recompute multipliers after the solve (IPOPT's own ``lam_x``/``lam_g`` are returned unchanged, and no
-caller reads them): it was 58 % of the solver build, complete model N = 100 0.65 → 0.27 s."""
+uses only to recompute multipliers after the solve; IPOPT's own ``lam_x``/``lam_g`` are returned unchanged (kept
+as ``Solution.multipliers`` for the guard's primal-dual re-solve). It was 58 % of the solver build, complete model
+N = 100 0.65 → 0.27 s."""
 
 
 def _solve_once(
