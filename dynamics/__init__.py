@@ -1,16 +1,16 @@
 """The four Hill-based knee-extensor models of the thesis, written once in CasADi symbols."""
 
-from .base import OUTPUT_UNITS, STATE_UNITS, KneeModel, jacobian_function, ode_function, outputs_function
+from .base import UNITS, KneeModel, Model, jacobian_function, ode_function, outputs_function
 from .complete import Complete
 from .components import Smoothing
-from .controls import Burst, Control, FunctionControl, Passive, PiecewiseConstant, PiecewiseLinear
+from .controls import Burst, Control, FunctionControl, Inputs, Passive, PiecewiseConstant, PiecewiseLinear, as_inputs
 from .minimal import Minimal
 from .parameters import PASSIVE_EP, KneeParameters
 from .reduced import Reduced
 from .simplified_complete import SimplifiedComplete
 from .simulate import SimulationFailed, Trajectory, simulate
 
-MODELS: dict[str, KneeModel] = {
+MODELS: dict[str, Model] = {
     "complete": Complete(),
     "simplified_complete": SimplifiedComplete(),
     "reduced": Reduced(),
@@ -19,7 +19,7 @@ MODELS: dict[str, KneeModel] = {
 """Every model by name (CLI spelling uses hyphens: ``simplified-complete``)."""
 
 
-def get_model(name: str) -> KneeModel:
+def get_model(name: str) -> Model:
     """The model called ``name`` (``simplified-complete`` and ``simplified_complete`` both work)."""
     key = name.replace("-", "_")
     if key not in MODELS:
@@ -30,15 +30,16 @@ def get_model(name: str) -> KneeModel:
 
 __all__ = [
     "MODELS",
-    "OUTPUT_UNITS",
     "PASSIVE_EP",
-    "STATE_UNITS",
+    "UNITS",
     "Burst",
     "Complete",
     "Control",
     "FunctionControl",
+    "Inputs",
     "KneeModel",
     "KneeParameters",
+    "Model",
     "Minimal",
     "Passive",
     "PiecewiseConstant",
@@ -48,6 +49,7 @@ __all__ = [
     "SimulationFailed",
     "Smoothing",
     "Trajectory",
+    "as_inputs",
     "get_model",
     "jacobian_function",
     "ode_function",

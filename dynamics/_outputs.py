@@ -7,6 +7,9 @@ from typing import Any
 from . import components as C
 from .components import Expr, Smoothing
 
+OUTPUT_NAMES = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt", "Mt", "Mp", "Md", "G", "phi_ddot")
+"""The knee models' outputs, in the order the models with muscle mass declare them (the others drop what they lack)."""
+
 
 def joint_outputs(phi: Expr, phi_dot: Expr, Ft: Expr, p: Any) -> dict[str, Expr]:
     """Joint moments and the angular acceleration for a given tendon force."""

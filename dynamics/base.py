@@ -1,10 +1,10 @@
-"""The model interface and the one bridge from a model to numbers: :func:`ode_function`.
+"""The model contract and the one bridge from a model to numbers: :func:`ode_function`.
 
-Each model implements :meth:`KneeModel.evaluate`, which returns the state derivative and the named outputs
-for symbolic state ``x``, neural input ``n`` and parameters ``p``. :func:`ode_function` compiles it, once per
-(model, smoothing), into a ``casadi.Function`` ``(x, n, p) -> xdot`` and :func:`outputs_function` into
-``(x, n, p) -> (Ft, lm, ...)``. The optimiser and the simulator both call these; nothing else computes a
-model's dynamics.
+A :class:`Model` declares its states, inputs and outputs by name (with units and scales), its bounds and its
+parameter type, and implements :meth:`Model.evaluate`: the state derivative and the named outputs for symbolic
+state ``x``, input vector ``u`` (ordered as ``input_names``) and parameters ``p``. :func:`ode_function` compiles it,
+once per (model, smoothing), into a ``casadi.Function`` ``(x, u, p) -> xdot`` and :func:`outputs_function` into
+``(x, u, p) -> outputs``. The optimiser and the simulator both call these; nothing else computes a model's dynamics.
 """
 
 from __future__ import annotations
@@ -12,19 +12,25 @@ from __future__ import annotations
 import abc
 import functools
 import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
 
+from . import components as C
 from .components import Expr, Smoothing
-from .parameters import KneeParameters, SymbolicParameters
+from .parameters import KneeParameters
 
-OUTPUT_UNITS: dict[str, str] = {
+UNITS: Mapping[str, str] = {
+    "phi": "rad",
+    "phi_dot": "rad/s",
     "Ft": "N",
     "lm": "m",
-    "lt": "m",
     "lm_dot": "m/s",
+    "a": "-",
+    "n": "-",
+    "lt": "m",
     "Fact": "N",
     "Fp": "N",
     "Fd": "N",
@@ -37,36 +43,99 @@ OUTPUT_UNITS: dict[str, str] = {
     "G": "N*m",
     "phi_ddot": "rad/s^2",
 }
-"""Units of the derived outputs. ``Mt = rp·Ft`` is the tendon's extensor moment; ``J·φ̈ = G − Mt + Mp + Md``."""
+"""Units of the knee models' quantities. ``Mt = rp·Ft`` is the tendon's extensor moment; ``J·φ̈ = G − Mt + Mp + Md``.
+A model with other quantities declares their units in its own ``extra_units``."""
 
-STATE_UNITS: dict[str, str] = {
-    "phi": "rad",
-    "phi_dot": "rad/s",
-    "Ft": "N",
-    "lm": "m",
-    "lm_dot": "m/s",
-    "a": "-",
+UNIT_SCALE: Mapping[str, float] = {
+    "rad": 1.0,
+    "rad/s": 10.0,
+    "N": 1000.0,
+    "m": 0.1,
+    "m/s": 0.5,
+    "N*m": 10.0,
+    "N/m": 1e5,
+    "-": 1.0,
+    "rad/s^2": 100.0,
 }
+"""Typical magnitude of a quantity by its unit: the default scale of states (tolerances, NLP variables) and of
+outputs (path constraints, objectives). A model overrides it per name in ``extra_scales``."""
 
 
-class KneeModel(abc.ABC):
-    """A knee-extensor model: named states in spec order, dynamics and outputs in CasADi symbols."""
+class Model(abc.ABC):
+    """What the optimiser and the simulator need of any model: names, units, scales, bounds, dynamics.
+
+    ``state_bounds`` hold at every point of a trajectory (the model's range of validity); ``node_bounds`` only at
+    the mesh nodes of a transcription (sign conditions a collocation polynomial may cross between nodes by its
+    transcription error, where the model stays defined). ``limit_state`` names a state whose lower bound the
+    replay must respect (the knee's ``φ ≥ 0``: no hyperextension), or ``None``.
+    """
 
     name: ClassVar[str]
     label: ClassVar[str]
     state_names: ClassVar[tuple[str, ...]]
-    uses_rho: ClassVar[bool] = True
-    nonnegative: ClassVar[tuple[str, ...]] = ()
-    """States the model requires to stay >= 0 (the reduced model's ``Ft``); the OCP layer bounds them."""
+    input_names: ClassVar[tuple[str, ...]]
+    output_names: ClassVar[tuple[str, ...]]
+    parameters_type: ClassVar[type]
+    extra_units: ClassVar[Mapping[str, str]] = {}
+    extra_scales: ClassVar[Mapping[str, float]] = {}
+    limit_state: ClassVar[str | None] = None
     smooth_note: ClassVar[str] = ""
 
     @abc.abstractmethod
-    def evaluate(self, x: Any, n: Expr, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
-        """State derivative (list in ``state_names`` order) and outputs (keys of ``OUTPUT_UNITS``)."""
+    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
+        """State derivative (in ``state_names`` order) and outputs (exactly ``output_names``)."""
 
+    @abc.abstractmethod
+    def rest_state(self, p: Any) -> np.ndarray:
+        """The default initial state of a problem or simulation."""
+
+    def state_bounds(self, p: Any) -> dict[str, tuple[float, float]]:
+        """Bounds that hold along the whole trajectory, by state name."""
+        return {}
+
+    def node_bounds(self, p: Any) -> dict[str, tuple[float, float]]:
+        """Bounds that hold at mesh nodes only (see the class docstring), by state name."""
+        return {}
+
+    def input_bounds(self) -> dict[str, tuple[float, float]]:
+        """Bounds of every input, by name (neural inputs: ``[0, 1]``)."""
+        return {name: (0.0, 1.0) for name in self.input_names}
+
+    def check_parameters(self, p: Any) -> None:
+        """Reject parameters of the wrong type or that this model cannot use (a clear error, not a no-op)."""
+        if not isinstance(p, self.parameters_type):
+            raise TypeError(f"the {self.name} model takes {self.parameters_type.__name__}, got {type(p).__name__}")
+
+    # --- derived from the declarations ----------------------------------------------------------------
     @property
     def n_states(self) -> int:
         return len(self.state_names)
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.input_names)
+
+    def unit(self, name: str) -> str:
+        """Unit of a state, input or output."""
+        if name in self.extra_units:
+            return self.extra_units[name]
+        if name in UNITS and name in self.quantity_names:
+            return UNITS[name]
+        raise KeyError(f"{self.name} has no quantity {name!r}; it has: {', '.join(self.quantity_names)}")
+
+    def scale(self, name: str) -> float:
+        """Typical magnitude of a state, input or output (:data:`UNIT_SCALE` by unit unless the model says)."""
+        if name in self.extra_scales:
+            return float(self.extra_scales[name])
+        return UNIT_SCALE.get(self.unit(name), 1.0)
+
+    @property
+    def quantity_names(self) -> tuple[str, ...]:
+        return (*self.state_names, *self.input_names, *self.output_names)
+
+    @property
+    def state_scale(self) -> np.ndarray:
+        return np.array([self.scale(s) for s in self.state_names])
 
     def index(self, state: str) -> int:
         try:
@@ -74,28 +143,18 @@ class KneeModel(abc.ABC):
         except ValueError:
             raise KeyError(f"{self.name} has no state {state!r}; states: {', '.join(self.state_names)}") from None
 
-    def state(self, p: KneeParameters, **values: float) -> np.ndarray:
-        """A state vector from named values; unnamed states are 0."""
+    def input_index(self, name: str) -> int:
+        try:
+            return self.input_names.index(name)
+        except ValueError:
+            raise KeyError(f"{self.name} has no input {name!r}; inputs: {', '.join(self.input_names)}") from None
+
+    def state(self, **values: float) -> np.ndarray:
+        """A state vector from named values; unnamed states are 0, unknown names raise ``KeyError``."""
         x = np.zeros(self.n_states)
         for k, v in values.items():
-            if k in self.state_names:
-                x[self.index(k)] = v
+            x[self.index(k)] = v
         return x
-
-    def rest_state(self, p: KneeParameters) -> np.ndarray:
-        """Active runs' initial state: at rest hanging, ``φ = π/2``, ``Ft = 0``, ``lm = lms``, ``a = 0``."""
-        return self.state(p, phi=math.pi / 2, lm=p.lms)
-
-    def passive_state(self, p: KneeParameters, lm0: float | None = None) -> np.ndarray:
-        """Passive runs' initial state: full extension ``φ = 0``, ``lm = l0 − lts`` (or ``lm0``), rest 0."""
-        return self.state(p, lm=p.l0 - p.lts if lm0 is None else lm0)
-
-    def check_parameters(self, p: KneeParameters) -> None:
-        """Reject parameters this model cannot use (a clear error instead of a silent no-op)."""
-        if not self.uses_rho and math.isfinite(p.rho):
-            raise ValueError(
-                f"KneeParameters.rho has no effect on the {self.name} model (rigid tendon); leave it at inf (off)"
-            )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -107,39 +166,76 @@ class KneeModel(abc.ABC):
         return hash(type(self))
 
 
-def _symbols(model: KneeModel) -> tuple[Any, Any, Any, SymbolicParameters]:
+class KneeModel(Model):
+    """A knee-extensor model: the lower leg's angle ``φ`` (0 = full extension) and neural input ``n ∈ [0, 1]``."""
+
+    input_names = ("n",)
+    parameters_type = KneeParameters
+    limit_state = "phi"
+    uses_rho: ClassVar[bool] = True
+
+    def rest_state(self, p: KneeParameters) -> np.ndarray:
+        """Active runs' initial state: at rest hanging, ``φ = π/2``, ``Ft = 0``, ``lm = lms``, ``a = 0``."""
+        return self._named_state(phi=math.pi / 2, lm=p.lms)
+
+    def passive_state(self, p: KneeParameters, lm0: float | None = None) -> np.ndarray:
+        """Passive runs' initial state: full extension ``φ = 0``, ``lm = l0 − lts`` (or ``lm0``), rest 0."""
+        return self._named_state(lm=p.l0 - p.lts if lm0 is None else lm0)
+
+    def _named_state(self, **values: float) -> np.ndarray:
+        return self.state(**{k: v for k, v in values.items() if k in self.state_names})
+
+    def state_bounds(self, p: KneeParameters) -> dict[str, tuple[float, float]]:
+        """``φ ≥ 0`` (no hyperextension), ``0 ≤ a ≤ 1`` and, where ``lm`` is a state, the fibre-length range."""
+        bounds = {"phi": (0.0, math.inf), "a": (0.0, 1.0), "lm": C.fibre_length_range(p)}
+        return {k: v for k, v in bounds.items() if k in self.state_names}
+
+    def check_parameters(self, p: KneeParameters) -> None:
+        super().check_parameters(p)
+        if not self.uses_rho and math.isfinite(p.rho):
+            raise ValueError(
+                f"KneeParameters.rho has no effect on the {self.name} model (rigid tendon); leave it at inf (off)"
+            )
+
+
+def _symbols(model: Model) -> tuple[Any, Any, Any, Any]:
     x = ca.SX.sym("x", model.n_states)
-    n = ca.SX.sym("n")
-    pv, p = SymbolicParameters.symbol(ca.SX)
-    return x, n, pv, p
+    u = ca.SX.sym("u", model.n_inputs)
+    pv, p = model.parameters_type.symbolic(ca.SX)
+    return x, u, pv, p
+
+
+def _tag(smoothing: Smoothing | None) -> str:
+    return "exact" if smoothing is None else "smooth"
 
 
 @functools.cache
-def ode_function(model: KneeModel, smoothing: Smoothing | None = None) -> ca.Function:
-    """``casadi.Function`` ``(x, n, p) -> xdot`` of a model; ``p`` is ``KneeParameters.vector()``."""
-    x, n, pv, p = _symbols(model)
-    xdot, _ = model.evaluate(x, n, p, smoothing)
-    tag = "exact" if smoothing is None else "smooth"
-    return ca.Function(f"{model.name}_ode_{tag}", [x, n, pv], [ca.vertcat(*xdot)], ["x", "n", "p"], ["xdot"])
+def ode_function(model: Model, smoothing: Smoothing | None = None) -> ca.Function:
+    """``casadi.Function`` ``(x, u, p) -> xdot`` of a model; ``p`` is the parameters' ``vector()``."""
+    x, u, pv, p = _symbols(model)
+    xdot, _ = model.evaluate(x, u, p, smoothing)
+    return ca.Function(f"{model.name}_ode_{_tag(smoothing)}", [x, u, pv], [ca.vertcat(*xdot)], ["x", "u", "p"], ["xdot"])
 
 
 @functools.cache
-def outputs_function(model: KneeModel, smoothing: Smoothing | None = None) -> ca.Function:
-    """``casadi.Function`` ``(x, n, p) -> outputs`` with one named output per entry of ``OUTPUT_UNITS``."""
-    x, n, pv, p = _symbols(model)
-    _, out = model.evaluate(x, n, p, smoothing)
-    names = list(OUTPUT_UNITS)
-    missing = set(names) - set(out)
-    if missing:
-        raise RuntimeError(f"{model.name}.evaluate lacks outputs {sorted(missing)}")
-    tag = "exact" if smoothing is None else "smooth"
-    return ca.Function(f"{model.name}_outputs_{tag}", [x, n, pv], [out[k] for k in names], ["x", "n", "p"], names)
+def outputs_function(model: Model, smoothing: Smoothing | None = None) -> ca.Function:
+    """``casadi.Function`` ``(x, u, p) -> outputs`` with one named output per entry of ``model.output_names``."""
+    x, u, pv, p = _symbols(model)
+    _, out = model.evaluate(x, u, p, smoothing)
+    names = list(model.output_names)
+    if set(out) != set(names):
+        raise RuntimeError(
+            f"{model.name}.evaluate returns outputs {sorted(out)}, but the model declares {sorted(names)}"
+        )
+    return ca.Function(
+        f"{model.name}_outputs_{_tag(smoothing)}", [x, u, pv], [out[k] for k in names], ["x", "u", "p"], names
+    )
 
 
 @functools.cache
-def jacobian_function(model: KneeModel, smoothing: Smoothing | None = None) -> ca.Function:
+def jacobian_function(model: Model, smoothing: Smoothing | None = None) -> ca.Function:
     """``∂xdot/∂x`` of :func:`ode_function`, for the stiff integrators' Newton iterations."""
     f = ode_function(model, smoothing)
-    x, n, pv, _ = _symbols(model)
-    xdot = f(x, n, pv)
-    return ca.Function(f"{f.name()}_jac", [x, n, pv], [ca.jacobian(xdot, x)], ["x", "n", "p"], ["jac"])
+    x, u, pv, _ = _symbols(model)
+    xdot = f(x, u, pv)
+    return ca.Function(f"{f.name()}_jac", [x, u, pv], [ca.jacobian(xdot, x)], ["x", "u", "p"], ["jac"])

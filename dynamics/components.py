@@ -2,8 +2,8 @@
 
 Equations: active force 2.1, force–length 2.4, force–velocity 2.7 and its inverse 5.8, activation 2.9–2.10,
 tendon stiffness 3.2, parallel elastic force 3.3 and its stiffness 5.13, parallel damping 3.4, passive joint
-moment 3.5, joint damping 3.6, gravity 4.8, tendon force–length 4.23 and length–force 5.16, series
-modulation 7.1.
+moment 3.5, joint damping 3.6, gravity 4.8, path length 4.11, the equation of motion and the muscle-mass
+equation 4.19, tendon dynamics 3.1, tendon force–length 4.23 and length–force 5.16, series modulation 7.1.
 
 Every function uses CasADi operations only, so it evaluates on ``SX``/``MX`` symbols (optimiser) and on floats
 (simulator, tests). ``p`` is a :class:`~dynamics.parameters.KneeParameters` or a
@@ -153,7 +153,24 @@ def parallel_force(lm: Expr, p: Any, s: Smoothing | None = None) -> Expr:
     """
     eps = _w(s, "length")
     u = clip(lm - p.lms, 0.0, p.lmc - p.lms, eps)
-    return p.kmi / p.kme * (ca.exp(p.kme * u) - 1.0) + p.km * ramp(lm - p.lmc, eps)
+    return parallel_exponential(u, p) + p.km * ramp(lm - p.lmc, eps)
+
+
+def parallel_exponential(u: Expr, p: Any) -> Expr:
+    """The exponential part of the parallel elastic force, ``E(u) = (kmi/kme)(exp(kme·u) − 1)`` [N] at a stretch
+    ``u = lm − lms`` [m] (spec 3.3); ``Fmc = E(lmc − lms)``."""
+    return p.kmi / p.kme * (ca.exp(p.kme * u) - 1.0)
+
+
+def fibre_length_range(p: Any) -> tuple[Any, Any]:
+    """Fibre lengths where the model is meaningful [m]: ``|lm/lmopt − 1| < 0.95·w``, inside the support of the
+    force–length curve (spec 2.4), with a margin so that ``Fl`` stays positive."""
+    return p.lmopt * (1.0 - 0.95 * p.w), p.lmopt * (1.0 + 0.95 * p.w)
+
+
+def fibre_acceleration(Ft: Expr, Fact: Expr, Fp: Expr, Fd: Expr, p: Any) -> Expr:
+    """Muscle-mass equation ``l̈m = (Ft − Fact − Fp − Fd)/Mm`` [m/s²] (spec 4.19, fifth row)."""
+    return (Ft - Fact - Fp - Fd) / p.Mm
 
 
 def parallel_stiffness(lm: Expr, p: Any, s: Smoothing | None = None) -> Expr:
@@ -189,6 +206,12 @@ def tendon_force(lt: Expr, p: Any, s: Smoothing | None = None) -> Expr:
     return p.kti / p.kte * (ca.exp(p.kte * v) - 1.0) + p.kt * ramp(lt - p.ltc, eps)
 
 
+def tendon_toe_stretch(Ft: Expr, p: Any) -> Expr:
+    """Stretch ``lt − lts`` of the exponential toe at a force ``0 ≤ Ft ≤ Ftc`` [m] (spec 5.16, the inverse of the
+    toe of 4.23); ``ltc = lts + tendon_toe_stretch(Ftc)``."""
+    return ca.log(p.kte * Ft / p.kti + 1.0) / p.kte
+
+
 def tendon_length(Ft: Expr, p: Any, s: Smoothing | None = None) -> Expr:
     """Tendon length–force ``lt(Ft)`` [m] (spec 5.16), the inverse of :func:`tendon_force` for ``Ft ≥ 0``.
 
@@ -197,7 +220,7 @@ def tendon_length(Ft: Expr, p: Any, s: Smoothing | None = None) -> Expr:
     integrator trial value stays finite.
     """
     eps = _w(s, "force")
-    toe = ca.log(p.kte * clip(Ft, 0.0, p.Ftc, eps) / p.kti + 1.0) / p.kte
+    toe = tendon_toe_stretch(clip(Ft, 0.0, p.Ftc, eps), p)
     return p.lts + toe + ramp(Ft - p.Ftc, eps) / p.kt - ramp(-Ft, eps) / p.kti
 
 
@@ -207,6 +230,16 @@ def series_modulation(a: Expr, p: Any, s: Smoothing | None = None) -> Expr:
     ``ρ = inf`` gives 1 (modulation off). The clip keeps integrator trial stages from overflowing.
     """
     return ca.exp(clip(a, 0.0, 1.0, _w(s, "activation")) / p.rho)
+
+
+def series_stiffness(a: Expr, Ft: Expr, p: Any, s: Smoothing | None = None) -> Expr:
+    """Activation-modulated series stiffness ``K = exp(a/ρ)·Kt(Ft)`` [N/m] (spec 3.2 with 7.1)."""
+    return series_modulation(a, p, s) * tendon_stiffness(Ft, p, s)
+
+
+def tendon_force_rate(K: Expr, lt_dot: Expr) -> Expr:
+    """Tendon dynamics ``Ḟt = K·l̇t`` [N/s] with the series stiffness ``K`` (spec 3.1, modulated by 7.1)."""
+    return K * lt_dot
 
 
 # --- joint --------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Neural inputs ``n(t) ∈ [0, 1]`` for forward simulation and replay.
+"""Neural inputs ``n(t) ∈ [0, 1]`` for forward simulation and replay, one :class:`Control` per model input.
 
 Each input names its discontinuities (``breakpoints``) so that the integrator restarts there, and gives, for
 one segment between breakpoints, a smooth function of time (``on_segment``). A piecewise-constant input takes
@@ -7,7 +7,7 @@ its segment's value throughout the segment, so a step exactly at a breakpoint is
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,3 +157,65 @@ def as_control(control: Control | Callable[[float], float] | None) -> Control:
     if callable(control):
         return FunctionControl(control)
     raise TypeError(f"control must be a Control or a callable n(t), got {type(control).__name__}")
+
+
+class Inputs:
+    """The inputs of a model over time: one :class:`Control` per input name (in the model's input order).
+
+    This is what the simulator integrates: its breakpoints are the union of the inputs' breakpoints, and on one
+    segment between them every input is a smooth function of time.
+    """
+
+    def __init__(self, names: tuple[str, ...], controls: Mapping[str, Control]):
+        unknown = sorted(set(controls) - set(names))
+        if unknown:
+            raise KeyError(f"no input named {unknown[0]!r}; the model's inputs: {', '.join(names)}")
+        self.names = tuple(names)
+        self.controls = {name: as_control(controls.get(name)) for name in self.names}
+
+    def __getitem__(self, name: str) -> Control:
+        return self.controls[name]
+
+    def breakpoints(self) -> tuple[float, ...]:
+        return tuple(sorted({b for c in self.controls.values() for b in c.breakpoints()}))
+
+    def on_segment(self, t_start: float, t_end: float) -> Callable[[float], np.ndarray]:
+        parts = [self.controls[name].on_segment(t_start, t_end) for name in self.names]
+        return lambda t: np.array([f(t) for f in parts])
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The inputs' values at ``t``, in the model's input order."""
+        return np.array([self.controls[name](t) for name in self.names])
+
+    def affine(self) -> bool:
+        """Whether every input is affine in time between the breakpoints (what the cvodes backend integrates)."""
+        return all(type(c) in AFFINE_CONTROLS for c in self.controls.values())
+
+    def __repr__(self) -> str:
+        return ", ".join(f"{name}: {control!r}" for name, control in self.controls.items())
+
+
+AFFINE_CONTROLS = (Passive, Burst, PiecewiseConstant, PiecewiseLinear)
+"""Control classes that are affine in time between their breakpoints."""
+
+AnyInputs = Inputs | Control | Callable[[float], float] | Mapping[str, Control] | None
+"""What the simulator accepts as a model's inputs: :class:`Inputs`, a mapping from input names to controls (missing
+inputs are silent, ``n = 0``), or for a one-input model a single control or callable; ``None`` is all silent."""
+
+
+def as_inputs(names: tuple[str, ...], inputs: AnyInputs) -> Inputs:
+    """Inputs for a model with input ``names`` from any of :data:`AnyInputs`."""
+    if isinstance(inputs, Inputs):
+        if inputs.names != tuple(names):
+            raise ValueError(f"inputs are for {', '.join(inputs.names)}; the model's inputs: {', '.join(names)}")
+        return inputs
+    if isinstance(inputs, Mapping):
+        return Inputs(names, inputs)
+    if inputs is None:
+        return Inputs(names, {})
+    if len(names) != 1:
+        raise TypeError(
+            f"a model with inputs {', '.join(names)} takes a mapping from input names to controls, "
+            f"got {type(inputs).__name__}"
+        )
+    return Inputs(names, {names[0]: as_control(inputs)})

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import components as C
-from ._outputs import joint_outputs, muscle_outputs
+from ._outputs import OUTPUT_NAMES, joint_outputs, muscle_outputs
 from .base import KneeModel
 from .components import Expr, Smoothing
 
@@ -15,23 +15,25 @@ class Minimal(KneeModel):
 
     ``lm = l0 + rp·φ − lts``, ``l̇m = rp·φ̇``, ``Ft = max(0, Fact + Fp + Fd)``, ``J·φ̈ = G − rp·Ft + Mp + Md``.
     Series modulation does not exist here (``rho`` must stay off). ``Kt`` is reported as ``Kt(Ft)`` for
-    comparison only. Smoothed, ``max(0, ·)`` becomes a smooth ramp of width ``Smoothing.force``.
+    comparison only; the tendon length is the constant ``lts`` (no ``lt`` output). Smoothed, ``max(0, ·)`` becomes a smooth ramp of width ``Smoothing.force``.
     """
 
     name = "minimal"
     label = "minimal (3 states)"
     state_names = ("phi", "phi_dot", "a")
+    output_names = tuple(name for name in OUTPUT_NAMES if name != "lt")
     uses_rho = False
     smooth_note = "smoothed: cube root and saturation of Fv, Fl floor, Fp kinks, max(0, .) of Ft, tau switch"
 
-    def evaluate(self, x: Any, n: Expr, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
+    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
         phi, phi_dot, a = (x[i] for i in range(3))
+        n = u[0]
         lm = C.path_length(phi, p) - p.lts
         lm_dot = p.rp * phi_dot
         out = muscle_outputs(lm, lm_dot, a, 0.0, p, s)
         Ft = C.ramp(out["Fact"] + out["Fp"] + out["Fd"], None if s is None else s.force)
         out["Kt"] = C.tendon_stiffness(Ft, p, s)
         out.update(joint_outputs(phi, phi_dot, Ft, p))
-        out.update(Ft=Ft, lt=p.lts + 0.0 * phi)
+        out["Ft"] = Ft
         xdot = [phi_dot, out["phi_ddot"], C.activation_rate(n, a, p, s)]
         return xdot, out

@@ -16,6 +16,8 @@ from typing import Any
 
 import casadi as ca
 
+from . import components as C
+
 
 def _f(default: float, unit: str, source: str, doc: str, low: float = 0.0, strict: bool = True) -> Any:
     """A parameter field carrying its unit, source and allowed range in its metadata."""
@@ -46,12 +48,12 @@ class _Derived:
     @property
     def ltc(self) -> Any:
         """Length where the tendon becomes linear [m]: ``Ft(ltc) = Ftc`` (spec 4.23, continuous value)."""
-        return self.lts + ca.log(self.kte * self.Ftc / self.kti + 1.0) / self.kte
+        return self.lts + C.tendon_toe_stretch(self.Ftc, self)
 
     @property
     def Fmc(self) -> Any:
         """Parallel elastic force at ``lmc`` [N] (spec 3.3, makes Fp continuous)."""
-        return self.kmi / self.kme * (ca.exp(self.kme * (self.lmc - self.lms)) - 1.0)
+        return C.parallel_exponential(self.lmc - self.lms, self)
 
     @property
     def kadj(self) -> Any:
@@ -137,6 +139,11 @@ class KneeParameters(_Derived):
             if f.name == name:
                 return f.metadata["unit"]
         raise KeyError(f"unknown parameter {name!r}; known: {', '.join(cls.names())}")
+
+    @staticmethod
+    def symbolic(kind: type = ca.SX) -> tuple[Any, SymbolicParameters]:
+        """A CasADi symbol vector of the parameters and the same names bound to its entries."""
+        return SymbolicParameters.symbol(kind)
 
     def vector(self) -> list[float]:
         """Values in field order, for the parametric CasADi functions."""

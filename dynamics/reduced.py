@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import casadi as ca
 
 from . import components as C
-from ._outputs import joint_outputs, muscle_outputs
+from ._outputs import OUTPUT_NAMES, joint_outputs, muscle_outputs
 from .base import KneeModel
 from .components import Expr, Smoothing
 
@@ -21,25 +22,30 @@ class Reduced(KneeModel):
     Decisions where the spec is silent: the modulated stiffness ``K`` is used in both branches (the passive
     branch is the time derivative of ``Ft = Fp(lm)``; under modulation the thesis itself calls this model
     invalid, run 23); the active branch divides by ``max(a, c)`` so that the unused branch stays finite;
-    ``Fd`` is reported as 0 (no parallel damping). Smoothed, the branch switch at ``a = c`` is a blend over
+    the model has no ``Fd`` output (no parallel damping). Smoothed, the branch switch at ``a = c`` is a blend over
     ``Smoothing.activation``.
     """
 
     name = "reduced"
     label = "reduced (4 states)"
     state_names = ("phi", "phi_dot", "Ft", "a")
-    nonnegative = ("Ft",)
+    output_names = tuple(name for name in OUTPUT_NAMES if name != "Fd")
     smooth_note = (
         "smoothed: Fl floor, Fp and f kinks at lms/lmc, Kt and lt(Ft) switches at 0/Ftc, branch switch at "
         "a = c, tau switch, clip of a in exp(a/rho)"
     )
 
-    def evaluate(self, x: Any, n: Expr, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
+    def node_bounds(self, p: Any) -> dict[str, tuple[float, float]]:
+        """``Ft ≥ 0`` at the mesh nodes (between them the model stays defined: compression stiffness ``kc``)."""
+        return {"Ft": (0.0, math.inf)}
+
+    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
         phi, phi_dot, Ft, a = (x[i] for i in range(4))
+        n = u[0]
         eps_a = None if s is None else s.activation
         lt = C.tendon_length(Ft, p, s)
         lm = C.path_length(phi, p) - lt
-        K = C.series_modulation(a, p, s) * C.tendon_stiffness(Ft, p, s)
+        K = C.series_stiffness(a, Ft, p, s)
         Fp = C.parallel_force(lm, p, s)
         Fl = C.force_length(lm, p, s)
         a_safe = p.c + C.ramp(a - p.c, eps_a)
@@ -50,9 +56,10 @@ class Reduced(KneeModel):
         else:
             on = C.step(a - p.c, eps_a)
             lm_dot = on * lm_dot_active + (1.0 - on) * lm_dot_passive
-        Ft_dot = K * (p.rp * phi_dot - lm_dot)
+        Ft_dot = C.tendon_force_rate(K, p.rp * phi_dot - lm_dot)
         out = muscle_outputs(lm, lm_dot, a, Ft, p, s)
+        del out["Fd"]  # no parallel damping in this model
         out.update(joint_outputs(phi, phi_dot, Ft, p))
-        out.update(Ft=Ft, lt=lt, Fd=0.0 * Ft)
+        out.update(Ft=Ft, lt=lt)
         xdot = [phi_dot, out["phi_ddot"], Ft_dot, C.activation_rate(n, a, p, s)]
         return xdot, out

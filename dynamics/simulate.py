@@ -31,7 +31,7 @@ LSODA 4.41 s. cvodes and LSODA agree on every table quantity to 1.1e-7 (Max V 3.
 
 What cvodes does not do as well:
 
-* Between samples the Hermite spline is off by up to about 1e-4 of a state's scale (:data:`STATE_SCALE`) at a
+* Between samples the Hermite spline is off by up to about 1e-4 of a state's scale (``Model.state_scale``) at a
   kink of the solution (a state-dependent switch: the reduced model's ``a = c``, ``Kt`` at ``Ft = 0``) and in the
   first milliseconds after an input jump, where LSODA's and Radau's interpolants, sitting on their own small
   steps, stay within the tolerance. The samples themselves are as accurate as the integration. In ``ocp.replay``
@@ -67,20 +67,9 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import minimize_scalar
 
-from .base import OUTPUT_UNITS, STATE_UNITS, KneeModel, jacobian_function, ode_function, outputs_function
+from .base import Model, jacobian_function, ode_function, outputs_function
 from .components import Smoothing
-from .controls import Burst, Control, Passive, PiecewiseConstant, PiecewiseLinear, as_control
-from .parameters import KneeParameters
-
-STATE_SCALE: dict[str, float] = {
-    "phi": 1.0,
-    "phi_dot": 10.0,
-    "Ft": 1000.0,
-    "lm": 0.1,
-    "lm_dot": 0.5,
-    "a": 1.0,
-}
-"""Typical magnitude of each state, for absolute tolerances (``atol = atol_scale·scale``)."""
+from .controls import AFFINE_CONTROLS, AnyInputs, Inputs, as_inputs
 
 METHODS: tuple[str, ...] = ("cvodes", "LSODA", "BDF", "Radau")
 """Integrators of :func:`simulate`: CasADi's CVODES (compiled BDF) and scipy's three stiff ones."""
@@ -109,9 +98,6 @@ across the tendon-stiffness switch at ``Ft = 0`` (passive run 2) was 1000 times 
 
 CVODES_MAX_NUM_STEPS = 100_000
 """CVODES' ``max_num_steps``: most internal steps between two output times before it gives up (CV_TOO_MUCH_WORK)."""
-
-_AFFINE_INPUTS = (Passive, Burst, PiecewiseConstant, PiecewiseLinear)
-"""Input classes that are affine in time between breakpoints, which is what the cvodes backend integrates."""
 
 _CVODES_FLAGS = {
     "CV_TOO_MUCH_WORK": "max_num_steps internal steps without reaching the next output time",
@@ -143,13 +129,14 @@ class Trajectory:
     is the earlier segment's value, while ``control(t)`` gives the value of the segment that starts there.
     """
 
-    model: KneeModel
-    params: KneeParameters
-    control: Control
+    model: Model
+    params: Any
+    control: Inputs
     t: np.ndarray
     states: dict[str, np.ndarray]
     outputs: Mapping[str, np.ndarray]
-    n: np.ndarray
+    u: np.ndarray
+    """The inputs at the samples, ``(n_inputs, len(t))`` in the model's input order (also by name: ``inputs``)."""
     success: bool
     message: str
     nfev: int
@@ -168,15 +155,21 @@ class Trajectory:
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "t":
             return self.t
-        if name == "n":
-            return self.n
+        if name in self.model.input_names:
+            return self.u[self.model.input_index(name)]
         if name in self.states:
             return self.states[name]
         if name in self.outputs:
             return self.outputs[name]
         raise KeyError(
-            f"trajectory has no {name!r}; states: {', '.join(self.states)}; outputs: {', '.join(self.outputs)}"
+            f"trajectory has no {name!r}; states: {', '.join(self.states)}; inputs: "
+            f"{', '.join(self.model.input_names)}; outputs: {', '.join(self.outputs)}"
         )
+
+    @property
+    def inputs(self) -> dict[str, np.ndarray]:
+        """The inputs at the samples, by name."""
+        return {name: self.u[i] for i, name in enumerate(self.model.input_names)}
 
     def state_at(self, t: float | np.ndarray) -> np.ndarray:
         """States from the integrator's dense output, shape ``(n_states,)`` or ``(n_states, len(t))``."""
@@ -195,9 +188,11 @@ class Trajectory:
         x = self.state_at(float(t))
         if name in self.model.state_names:
             return float(x[self.model.index(name)])
-        n = self.control(float(t))
+        if name in self.model.input_names:
+            return float(self.control[name](float(t)))
+        u = self.control(float(t))
         f = outputs_function(self.model, self.smoothing)
-        return float(f(x, n, self.params.vector())[list(OUTPUT_UNITS).index(name)])
+        return float(f(x, u, self.params.vector())[self.model.output_names.index(name)])
 
     def extremum(self, name: str, kind: str = "max", absolute: bool = False) -> tuple[float, float]:
         """``(value, time)`` of the largest (``kind="max"``) or smallest value of a state or output.
@@ -242,15 +237,16 @@ class Trajectory:
         }
 
     def columns(self) -> dict[str, tuple[str, np.ndarray]]:
-        """Every column with its unit: ``t``, the states, ``n`` and the outputs."""
+        """Every column with its unit: ``t``, the states, the inputs and the outputs."""
+        unit = self.model.unit
         cols = {"t": ("s", self.t)}
-        cols.update({k: (STATE_UNITS[k], v) for k, v in self.states.items()})
-        cols["n"] = ("-", self.n)
-        cols.update({k: (OUTPUT_UNITS[k], v) for k, v in self.outputs.items() if k not in self.states})
+        cols.update({k: (unit(k), v) for k, v in self.states.items()})
+        cols.update({k: (unit(k), v) for k, v in self.inputs.items()})
+        cols.update({k: (unit(k), v) for k, v in self.outputs.items() if k not in self.states})
         return cols
 
 
-def _segment_times(control: Control, t0: float, tf: float) -> list[float]:
+def _segment_times(control: Inputs, t0: float, tf: float) -> list[float]:
     """Restart times: the input's breakpoints inside ``(t0, tf)``, dropping any closer than 1e-12·span to the
     previous one (rounding duplicates would give the integrator an empty segment)."""
     gap = 1e-12 * (tf - t0)
@@ -262,7 +258,7 @@ def _segment_times(control: Control, t0: float, tf: float) -> list[float]:
 
 
 @functools.cache
-def _outputs_matrix(model: KneeModel, smoothing: Smoothing | None) -> ca.Function:
+def _outputs_matrix(model: Model, smoothing: Smoothing | None) -> ca.Function:
     """:func:`~dynamics.base.outputs_function` with the outputs stacked in one column (one conversion to numpy)."""
     f = outputs_function(model, smoothing)
     x, n, p = (ca.SX.sym(f.name_in(i), f.size_in(i)) for i in range(3))
@@ -272,31 +268,32 @@ def _outputs_matrix(model: KneeModel, smoothing: Smoothing | None) -> ca.Functio
 class _LazyOutputs(Mapping[str, np.ndarray]):
     """The outputs at the samples, evaluated (all at once) on first access: the states alone need no outputs."""
 
-    def __init__(self, model: KneeModel, smoothing: Smoothing | None, y: np.ndarray, n: np.ndarray, p: np.ndarray):
-        self._args = (model, smoothing, y, n, p)
+    def __init__(self, model: Model, smoothing: Smoothing | None, y: np.ndarray, u: np.ndarray, p: np.ndarray):
+        self._args = (model, smoothing, y, u, p)
+        self._names = model.output_names
         self._values: dict[str, np.ndarray] | None = None
 
     def _evaluate(self) -> dict[str, np.ndarray]:
         if self._values is None:
-            model, smoothing, y, n, p = self._args
-            out = np.asarray(_outputs_matrix(model, smoothing)(y, n.reshape(1, -1), p)).reshape(len(OUTPUT_UNITS), -1)
-            self._values = {name: out[i] for i, name in enumerate(OUTPUT_UNITS)}
+            model, smoothing, y, u, p = self._args
+            out = np.asarray(_outputs_matrix(model, smoothing)(y, u, p)).reshape(len(self._names), -1)
+            self._values = {name: out[i] for i, name in enumerate(self._names)}
         return self._values
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self._evaluate()[name]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(OUTPUT_UNITS)
+        return iter(self._names)
 
     def __len__(self) -> int:
-        return len(OUTPUT_UNITS)
+        return len(self._names)
 
     def __contains__(self, name: object) -> bool:
-        return name in OUTPUT_UNITS
+        return name in self._names
 
     def __repr__(self) -> str:
-        return f"<outputs {', '.join(OUTPUT_UNITS)}{'' if self._values else ' (not evaluated yet)'}>"
+        return f"<outputs {', '.join(self._names)}{'' if self._values else ' (not evaluated yet)'}>"
 
 
 class _HermiteSegment:
@@ -304,16 +301,16 @@ class _HermiteSegment:
     slopes ``f(x, n, p)`` there, built on the first call (``sol(t)`` -> states, like scipy's ``OdeSolution``)."""
 
     def __init__(
-        self, model: KneeModel, smoothing: Smoothing | None, t: np.ndarray, y: np.ndarray, n: np.ndarray, p: np.ndarray
+        self, model: Model, smoothing: Smoothing | None, t: np.ndarray, y: np.ndarray, u: np.ndarray, p: np.ndarray
     ):
-        self._args = (model, smoothing, t, y, n, p)
+        self._args = (model, smoothing, t, y, u, p)
         self._spline: CubicHermiteSpline | None = None
 
     @property
     def spline(self) -> CubicHermiteSpline:
         if self._spline is None:
-            model, smoothing, t, y, n, p = self._args
-            dy = np.asarray(ode_function(model, smoothing)(y, n.reshape(1, -1), p))
+            model, smoothing, t, y, u, p = self._args
+            dy = np.asarray(ode_function(model, smoothing)(y, u, p))
             self._spline = CubicHermiteSpline(t, y, dy, axis=1)
         return self._spline
 
@@ -327,13 +324,9 @@ class _Piece:
 
     t: np.ndarray
     y: np.ndarray
-    n: np.ndarray
+    u: np.ndarray
     sol: Callable[[float], np.ndarray]
     counts: dict[str, int]
-
-
-def _state_scale(model: KneeModel) -> np.ndarray:
-    return np.array([STATE_SCALE[s] for s in model.state_names])
 
 
 @functools.cache
@@ -361,7 +354,7 @@ def _grid_intervals(span: float) -> int:
 
 @functools.lru_cache(maxsize=256)
 def cvodes_integrator(
-    model: KneeModel,
+    model: Model,
     smoothing: Smoothing | None,
     rtol: float,
     atol_scale: float,
@@ -373,7 +366,7 @@ def cvodes_integrator(
     """CasADi's CVODES on one input segment in normalised time, built once and reused across segments and runs.
 
     Time ``τ = (t − ta)/T ∈ [0, 1]`` with the segment length ``T`` a parameter, the input affine in ``τ``
-    (``n = n_a + (n_b − n_a)·τ``; constant when ``n_a = n_b``), the state scaled by :data:`STATE_SCALE`
+    (``u = u_a + (u_b − u_a)·τ``; constant when ``n_a = n_b``), the state scaled by ``model.state_scale``
     (``z = x/scale``, so CVODES' scalar ``abstol = atol_scale`` is the scipy methods' ``atol_scale·scale``):
     ``dz/dτ = T·f(scale·z, n, p)/scale``, parameters ``[n_a, n_b, T, p]``. The output grid is
     :func:`_normalised_grid` (``intervals`` equal intervals from 0 to 1 with a denser head); ``max_step`` (0: none)
@@ -381,9 +374,10 @@ def cvodes_integrator(
     :data:`CVODES_TOLERANCE_FACTOR` for what :func:`simulate` passes).
     """
     f = ode_function(model, smoothing)
-    scale = _state_scale(model)
+    scale = model.state_scale
     z = ca.SX.sym("z", model.n_states)
-    tau, na, nb, span = ca.SX.sym("tau"), ca.SX.sym("n_a"), ca.SX.sym("n_b"), ca.SX.sym("T")
+    tau, span = ca.SX.sym("tau"), ca.SX.sym("T")
+    na, nb = ca.SX.sym("u_a", model.n_inputs), ca.SX.sym("u_b", model.n_inputs)
     p = ca.SX.sym("p", f.size1_in(2))
     ode = span * f(scale * z, na + (nb - na) * tau, p) / scale
     opts: dict[str, Any] = {
@@ -412,11 +406,11 @@ def _cvodes_message(exc: RuntimeError) -> str:
 
 
 def _cvodes_piece(
-    model: KneeModel,
+    model: Model,
     smoothing: Smoothing | None,
     x: np.ndarray,
     pv: np.ndarray,
-    nfun: Callable[[float], float],
+    nfun: Callable[[float], np.ndarray],
     ta: float,
     tb: float,
     rtol: float,
@@ -428,10 +422,10 @@ def _cvodes_piece(
     step = max_step / span if np.isfinite(max_step) else 0.0
     tol = CVODES_TOLERANCE_FACTOR
     integ = cvodes_integrator(model, smoothing, tol * rtol, tol * atol_scale, intervals, step, CVODES_MAX_NUM_STEPS)
-    scale = _state_scale(model)
-    na, nb = float(nfun(ta)), float(nfun(tb))
+    scale = model.state_scale
+    na, nb = np.asarray(nfun(ta), dtype=float), np.asarray(nfun(tb), dtype=float)
     try:
-        res = integ(x0=x / scale, p=np.concatenate(([na, nb, span], pv)))
+        res = integ(x0=x / scale, p=np.concatenate((na, nb, [span], pv)))
     except RuntimeError as exc:
         where = f"[{ta:.6g}, {tb:.6g}] s"
         raise SimulationFailed(f"{model.name}: cvodes failed on {where}: {_cvodes_message(exc)}") from exc
@@ -442,7 +436,7 @@ def _cvodes_piece(
     tau = _normalised_grid(intervals)
     t = ta + span * tau
     t[-1] = tb
-    n = na + (nb - na) * tau
+    u = na[:, None] + (nb - na)[:, None] * tau[None, :]
     counts = {
         "nfev": int(st.get("nfevals", 0)),
         "njev": int(st.get("n_call_jacF", 0)),
@@ -452,15 +446,15 @@ def _cvodes_piece(
         "nniters": int(st.get("nniters", 0)),
         "nncfails": int(st.get("nncfails", 0)),
     }
-    return _Piece(t, y, n, _HermiteSegment(model, smoothing, t, y, n, pv), counts)
+    return _Piece(t, y, u, _HermiteSegment(model, smoothing, t, y, u, pv), counts)
 
 
 def _scipy_piece(
-    model: KneeModel,
+    model: Model,
     smoothing: Smoothing | None,
     x: np.ndarray,
     pv: np.ndarray,
-    nfun: Callable[[float], float],
+    nfun: Callable[[float], np.ndarray],
     ta: float,
     tb: float,
     method: str,
@@ -489,13 +483,13 @@ def _scipy_piece(
     if not res.success:
         raise SimulationFailed(f"{model.name}: {method} stopped at t = {res.t[-1]:.6g} s: {res.message}")
     counts = {"nfev": res.nfev, "njev": res.njev, "nlu": res.nlu, "n_steps": res.t.size - 1}
-    return _Piece(res.t, res.y, np.array([nfun(t) for t in res.t]), res.sol, counts)
+    return _Piece(res.t, res.y, np.array([nfun(t) for t in res.t]).T, res.sol, counts)
 
 
 def simulate(
-    model: KneeModel,
-    params: KneeParameters | None = None,
-    control: Control | Callable[[float], float] | None = None,
+    model: Model,
+    params: Any = None,
+    control: AnyInputs = None,
     t_final: float = 3.0,
     x0: np.ndarray | None = None,
     *,
@@ -507,7 +501,10 @@ def simulate(
     smoothing: Smoothing | None = None,
     fallback: str | None = DEFAULT_FALLBACK,
 ) -> Trajectory:
-    """Integrate ``model`` from ``x0`` (default: at rest hanging) under ``control`` on ``[t0, t_final]``.
+    """Integrate ``model`` from ``x0`` (default: ``model.rest_state``) under ``control`` on ``[t0, t_final]``.
+
+    ``control`` gives the inputs (:data:`~dynamics.controls.AnyInputs`: a control per input name, or one control for a
+    one-input model; inputs not given are silent).
 
     ``method`` is one of :data:`METHODS`. cvodes integrates inputs that are affine between their breakpoints
     (:class:`~dynamics.controls.Passive`, ``Burst``, ``PiecewiseConstant``, ``PiecewiseLinear``). With cvodes,
@@ -519,9 +516,9 @@ def simulate(
     stops early, ``ValueError`` on bad input. ``smoothing=None`` integrates the exact model (the default, and what
     replay uses).
     """
-    p = params if params is not None else KneeParameters()
+    p = params if params is not None else model.parameters_type()
     model.check_parameters(p)
-    control = as_control(control)
+    control = as_inputs(model.input_names, control)
     if not np.isfinite(t_final) or t_final <= t0:
         raise ValueError(f"t_final must be a finite time > t0 = {t0:g} s, got {t_final:g}")
     x = model.rest_state(p) if x0 is None else np.asarray(x0, dtype=float).copy()
@@ -532,11 +529,11 @@ def simulate(
     if fallback is not None and fallback not in METHODS[1:]:
         raise ValueError(f"fallback must be None or one of {', '.join(METHODS[1:])}, got {fallback!r}")
     notes: list[str] = []
-    if method == "cvodes" and type(control) not in _AFFINE_INPUTS:
+    if method == "cvodes" and not control.affine():
         if fallback is None:
-            kinds = ", ".join(c.__name__ for c in _AFFINE_INPUTS)
+            kinds = ", ".join(c.__name__ for c in AFFINE_CONTROLS)
             raise ValueError(
-                f"cvodes integrates only inputs affine between breakpoints ({kinds}), not {type(control).__name__}; "
+                f"cvodes integrates only inputs affine between breakpoints ({kinds}), not {control!r}; "
                 "pass fallback= or another method"
             )
         method = fallback
@@ -544,7 +541,7 @@ def simulate(
 
     f = ode_function(model, smoothing)
     pv = np.array(p.vector())
-    atol = atol_scale * _state_scale(model)
+    atol = atol_scale * model.state_scale
 
     dx0 = np.asarray(f(x, control(t0), pv)).ravel()
     if not np.all(np.isfinite(dx0)):
@@ -573,7 +570,7 @@ def simulate(
 
     t = np.concatenate([pc.t[(k > 0) :] for k, pc in enumerate(pieces)])
     y = np.concatenate([pc.y[:, (k > 0) :] for k, pc in enumerate(pieces)], axis=1)
-    nvals = np.concatenate([pc.n[(k > 0) :] for k, pc in enumerate(pieces)])
+    uvals = np.concatenate([pc.u[:, (k > 0) :] for k, pc in enumerate(pieces)], axis=1)
     wall = time.perf_counter() - started
     used = method if method != "cvodes" or not notes else f"cvodes+{fallback}"
     message = "reached the final time" + (f" ({'; '.join(notes)})" if notes else "")
@@ -588,8 +585,8 @@ def simulate(
         control=control,
         t=t,
         states=states,
-        outputs=_LazyOutputs(model, smoothing, y, nvals, pv),
-        n=nvals,
+        outputs=_LazyOutputs(model, smoothing, y, uvals, pv),
+        u=uvals,
         success=True,
         message=message,
         nfev=stats["nfev"],
