@@ -26,13 +26,9 @@ class CollocationOptions:
     scheme: str = "lgr"
     degree: int = 3
     hessian: str = "limited-memory"
-    """``limited-memory`` (L-BFGS, the default by measurement) or ``exact`` (CasADi's exact Hessian).
-
-    Measured on minimum-time extension (N = 50/100/200): L-BFGS reached the lowest T on every mesh of the
-    minimal and complete models in 34–226 iterations (0.06–3.2 s); the exact Hessian needed 33–1309 iterations
-    (up to 27 s at N = 200) and landed in worse local optima in about a third of the settings tried (minimal
-    T = 0.2573–0.2580 s against 0.2562 s): its Hessian is strongly indefinite along the bang-bang arcs and
-    IPOPT's inertia correction then takes tiny steps."""
+    """``limited-memory`` (L-BFGS, the default) or ``exact`` (CasADi's exact Hessian): the exact Hessian is strongly
+    indefinite along the bang-bang arcs, which made IPOPT slower and land in worse optima (see
+    docs/decisions.md#lbfgs)."""
     tol: float = 1e-8
     max_iter: int = 3000
     print_level: int = 5
@@ -40,10 +36,7 @@ class CollocationOptions:
     mumps_pivot_order: int = 0
     """MUMPS' fill-reducing ordering (its ICNTL(7); IPOPT's ``mumps_pivot_order``; used only with
     ``linear_solver="mumps"``): 0 AMD, 2 AMF, 3 SCOTCH, 4 PORD, 5 METIS, 6 QAMD, 7 MUMPS' automatic choice (IPOPT's
-    default). Measured per iteration over 40 iterations of the complete model (cold LGR): N = 50/100/200 2.9/3.8/12.7
-    ms with AMD against 3.0/6.6/16.4 ms with 7; QAMD the same as AMD, METIS 3.7/5.0/12.2. Over 16 perturbations
-    (``benchmarks/bench_path_spread.py``) median 0.92 against 0.97 s at N = 200, 0.55 against 0.62 s at N = 100;
-    minimal model 0.15 against 0.16 s at N = 100."""
+    default). AMD, because its iterations were the fastest (see docs/decisions.md#mumps-amd)."""
     mu_strategy: str = "adaptive"
     control_regularization: float = 1e-6
     """Weight of ``Σ (n_k − n_{k−1})²`` added to the scaled objective, against chattering on flat arcs; the
@@ -56,32 +49,20 @@ class CollocationOptions:
     overrides ``mesh_grading``. :func:`ocp.mesh.adapted_mesh` computes one from a trajectory."""
     adapt_mesh: bool = True
     """Place the intervals by the local error of the guess' trajectory (:mod:`ocp.mesh`) when neither ``mesh``
-    nor ``mesh_grading`` is given and the guess comes from a simulation or a previous solution. Measured on
-    minimum-time extension of the complete model: uniform meshes of 50–200 intervals gave ``T`` from 0.2642 to
-    0.2736 s depending on scheme and mesh, adapted ones 0.2703–0.2716 s, with replays 10–100× closer."""
+    nor ``mesh_grading`` is given and the guess comes from a simulation or a previous solution, so the fast
+    transients are resolved (see docs/decisions.md#adapted-meshes)."""
     expand: bool = True
-    """Expand the MX transcription to SX before IPOPT: costs 0.2–1.4 s of set-up (N = 50–200) and halves the
-    time per iteration; measured, the sum is smaller for N ≥ 50 on the complete model, about equal on the
-    minimal one."""
+    """Expand the MX transcription to SX before IPOPT: more set-up, faster iterations (see
+    docs/decisions.md#expand-sx)."""
     lbfgs_history: int = 3
-    """L-BFGS memory (IPOPT's ``limited_memory_max_history``). Measured against IPOPT's default 6 on
-    minimum-time extension (4 models, 3 schemes, N = 50–200): 3 was faster in most settings (complete LGR
-    N = 200: 139 against 211 iterations, 2.5 against 3.9 s), slower in a few (reduced LGR N = 200: 3.9 against
-    3.1 s); 20 was slower everywhere but on one mesh."""
+    """L-BFGS memory (IPOPT's ``limited_memory_max_history``); 3 rather than IPOPT's 6, faster in most settings
+    (see docs/decisions.md#lbfgs-history)."""
     continuation: bool = True
     """Mesh continuation for fine meshes: when ``n_intervals ≥ 150`` and the guess is a simulation, first solve on
     ``n_intervals // 4`` intervals, then warm-start the fine mesh (adapted to the coarse solution's control)
-    with ``μ₀ = 1e-5``, bound push 1e-5 and bound multipliers ``μ₀/slack`` (``ocp.solve.WARM_IPOPT``). The
-    reported iterations and times are the sum of both stages. Measured at N = 200 (LGR): minimal 0.17 s (62
-    iterations) against 1.7 s (256), ``T`` the same to 5e-5 relative. The complete model's paths are chaotic
-    (``benchmarks/bench_path_spread.py``): over 16 rounding-level perturbations of the problem, with the guard,
-    89–190 iterations (median 127, 0.86 s; with MUMPS' default ordering, the 1e-7 acceptable stop and a primal
-    guard re-solve 96–354 and 1.05 s; before the fine stage scaled its inputs, ``WARM_INPUT_SCALING``, 111–616 and
-    2.25 s) against 161–223 (median 178, 3.2 s; 8 perturbations, the older settings) solved directly; with the
-    coarse stage at N/8 or N/6 instead of N/4, medians 1.10/1.22 s and 0.99/0.99 s (two batches). At N = 100
-    from 25 it lost (minimal 0.30 against 0.13 s and a second build), hence the threshold.
-    Not with ``hessian="exact"``: its warm-started fine stage took 351 iterations (7.8 s) on the complete model
-    at N = 200, against 208 (4.4 s) solved directly."""
+    (``ocp.solve.WARM_IPOPT``, ``ocp.solve.WARM_INPUT_SCALING``); not with ``hessian="exact"``. The reported
+    iterations and times are the sum of both stages. Fewer iterations than a direct solve on fine meshes (see
+    docs/decisions.md#continuation)."""
     shared_inputs: tuple[int, ...] | None = None
     """Which intervals share one neural input: an input number per interval (``0, 0, 0, 1, 2, ...``, each the
     same as or one more than the one before); ``None`` gives every interval its own. :func:`ocp.solve.mesh_for`
@@ -89,41 +70,24 @@ class CollocationOptions:
     min_input_interval: float = 0.0
     """Where the adapted mesh is finer than this many average intervals (``T/N``) before the guess' input first
     changes (the activation onset at t = 0, resolved for the states' sake), consecutive intervals share one input
-    until together they span it; 0 (the default) gives every interval its own input. Why: the input of a
-    0.08 ms interval moves ``T`` in proportion to its length, and L-BFGS was seen creeping on such inputs (0.88
-    → 1) at 1.5e-7 of ``T`` per iteration for up to 200 iterations (complete model, N = 200). Measured at 0.5
-    over 16 rounding-level perturbations each (``benchmarks/bench_path_spread.py --option
-    min_input_interval=0.5``), median iterations against the default: complete N = 50/100/200 43/110.5/136.5
-    against 63/96/189.5 (N = 200: 1.75 against 2.25 s, slowest 3.5 against 8.1 s), minimal 31/56.5/86.5 against
-    49.5/56/69.5 (N = 200: 0.36 against 0.19 s); ``T`` the same to 1e-5. Sharing in the continuation's fine stage
-    only changed nothing (medians 69.5 and 192.5 at N = 200), so the gain is the coarse solves'. Mixed, so off.
-    Sharing at the guess' switch as well made the minimal model's N = 100 solves slower (56 → 91 iterations)
-    and ``T`` 6e-5 worse: the optimum's switch moves within those intervals, hence only before the first
-    change."""
+    until together they span it; 0 (the default) gives every interval its own input. Off because the gain was
+    mixed (see docs/decisions.md#shared-inputs-off)."""
     input_scaling: float = 0.0
     """Exponent ``p`` of the input variables' scaling in the NLP: ``n_k = ũ_k·(T/(N·h_k))^p`` with
     ``0 ≤ ũ_k ≤ (N·h_k/T)^p``, so that the inputs of short intervals move as far per L-BFGS step as the others.
-    0 (unscaled) for the solves you start; the continuation's fine stage uses ``ocp.solve.WARM_INPUT_SCALING``."""
+    0 (unscaled) for the solves you start; the continuation's fine stage uses ``ocp.solve.WARM_INPUT_SCALING``
+    (see docs/decisions.md#fine-stage-input-scaling)."""
     guard_hyperextension: bool = True
     """After the solve, replay the control on the exact model; if it goes past full extension (``φ < 0``),
     re-solve warm (primal-dual) on the same mesh with ``φ ≥ δ`` backed off by twice the overshoot
-    (:mod:`ocp.backoff`). Measured on minimum-time extension, complete model (LGR, N = 100): replay −6.0e-6 →
-    +6.0e-6 rad, 5 more iterations (0.04 s) and 0.3 s of set-up (a second ``nlpsol``); at N = 200 4–20 iterations
-    over 16 perturbations (17–63 started primal only). A solve whose
-    replay keeps ``φ ≥ 0`` pays only the replay (0.03–0.1 s; kept as ``Solution.replay_report``, so a later
-    :func:`ocp.replay.replay` costs nothing)."""
+    (:mod:`ocp.backoff`). The replay is kept as ``Solution.replay_report``, so a later :func:`ocp.replay.replay`
+    costs nothing (see docs/decisions.md#guard)."""
     acceptable_tol: float = 1e-3
     acceptable_obj_change_tol: float = 1e-6
     """IPOPT stops as ``Solved_To_Acceptable_Level`` once, for ``acceptable_iter`` iterations in a row, the
     objective changes by less than this (relative), the dual infeasibility is below ``acceptable_tol`` and the
-    constraints and complementarity hold to 1e-6. Without it L-BFGS crept on for 1500–2300 iterations at
-    μ = 1e-11 on some meshes, changing ``T`` by 6e-5 relative (dual infeasibility stuck at 1.6e-4). At 1e-7 the
-    complete model's slow paths still crept (``T`` falling 1.5e-7 relative per iteration for up to 250
-    iterations); 1e-6 stops them. Measured with ``benchmarks/bench_path_spread.py`` (complete model, AMD
-    ordering): on 16 perturbations median N = 200 0.82 against 0.92 s at 1e-7, slowest 1.7 against 1.8 s; on 16
-    others 0.81 s, slowest 2.4 s, against 0.97 and 5.1 s at 1e-7 with MUMPS' own ordering, and the 1 236-iteration
-    N = 50 crawl gone (109 at most); median ``T`` the same to 1e-6 relative, below its spread over the
-    perturbations (3e-5)."""
+    constraints and complementarity hold to 1e-6; it stops L-BFGS creeping on for hundreds of iterations that
+    change ``T`` by less than its spread (see docs/decisions.md#acceptable-stop)."""
     acceptable_iter: int = 10
     ipopt_extra: tuple[tuple[str, Any], ...] = ()
 

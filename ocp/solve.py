@@ -101,28 +101,16 @@ def mesh_for(
 
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))
 """IPOPT settings of a solve warm-started from a converged neighbour's primal point (the continuation's fine stage;
-the guard's re-solve of a solution without multipliers, else :data:`WARM_DUAL_IPOPT`): start near its central path.
-Under ``mu_strategy = adaptive`` IPOPT does not use ``mu_init`` as its first barrier parameter; it enters only through
-``bound_mult_init_method = mu-based``.
-
-``bound_mult_init_method = mu-based`` starts each bound multiplier at ``mu_init/slack`` instead of IPOPT's 1, which
-with ``mu_init = 1e-5`` put every inactive bound far off the central path (complementarity ~1 against 1e-5) and
-made the first steps wander. Measured at N = 200 over the 4 models × 3 schemes: 3 494 → 2 074 iterations in all
-(reduced LGR 541 → 83, complete LGR 106 → 92, 0.90 → 0.61 s); T within 4e-5 relative of before, replays unchanged
-to 1e-6 rad. On cold starts it was mixed (worse for the reduced and the complete LGR at N = 100), so they keep
-IPOPT's default."""
+the guard's re-solve of a solution without multipliers, else :data:`WARM_DUAL_IPOPT`): start near its central path,
+each bound multiplier at ``mu_init/slack`` (under ``mu_strategy = adaptive``, ``mu_init`` acts only through
+``bound_mult_init_method = mu-based``). Cold solves keep IPOPT's defaults (see docs/decisions.md#warm-start-ipopt)."""
 
 
 WARM_INPUT_SCALING = 1.0
 """``CollocationOptions.input_scaling`` of the continuation's fine stage (kept in its solution's options, so the
-guard re-solves it with the same variables). Started at a converged neighbour, L-BFGS was seen creeping for up
-to 200 iterations on the inputs of the shortest intervals (0.88 → 1 at 1.5e-7 of ``T`` per iteration, complete
-model, N = 200): their gradient and step scale with the interval's length. Scaled by ``T/(N·h_k)`` they are not.
-Measured with ``benchmarks/bench_path_spread.py``, complete model at N = 200, two batches of 12 perturbations:
-median 148.5 and 130.5 iterations (1.32 and 1.10 s) against 189.5 and 196 (2.25 and 2.59 s), slowest 3.9 and
-5.1 s against 8.1 and 13.3 s; minimal N = 200 75 against 69.5, ``T`` unchanged to 1e-5. On cold solves it lost
-(minimal N = 100 92 against 56 iterations, complete N = 50 90.5 against 63), so they keep unscaled inputs; so
-does the guard's re-solve of a cold solution (complete Hermite–Simpson N = 100: 15 iterations, 305 scaled)."""
+guard re-solves it with the same variables): scaled by ``T/(N·h_k)``, the inputs of the shortest intervals move as
+far per L-BFGS step as the others instead of creeping. Cold solves keep unscaled inputs (see
+docs/decisions.md#fine-stage-input-scaling)."""
 
 
 def solve(
@@ -155,9 +143,7 @@ def solve(
 
 RESOLVE_ACCEPTABLE_ITER = 3
 """The guard's re-solve stops after 3 acceptable iterations in a row, not ``CollocationOptions.acceptable_iter``'s
-10: it starts at a converged neighbour. Measured over the 13 hyperextending settings of minimum-time extension (4
-models × 3 schemes × N = 50/100/200): 292 iterations (1.2 s) in all against 410 (2.3 s), complete LGR N = 200 8
-against 31 (one path per setting)."""
+10: it starts at a converged neighbour (see docs/decisions.md#resolve-acceptable-iter)."""
 
 WARM_DUAL_IPOPT = (
     ("warm_start_init_point", "yes"),
@@ -169,12 +155,9 @@ WARM_DUAL_IPOPT = (
 )
 """IPOPT settings of the guard's re-solve when the solution it guards carries its multipliers: a primal-dual warm
 start (IPOPT's ``lam_x``/``lam_g`` carried over, the point pushed at most 1e-9 into its bounds). The re-solved
-problem differs by a back-off of ~1e-5 rad, so the solution's multipliers are nearly the new ones. Started primal
-only (:data:`WARM_IPOPT`), the dual infeasibility at iteration 0 was ~19 and IPOPT took 17–63 iterations (median
-~40, 0.35 s) to rebuild the multipliers; carried over, 4–20 (median ~10, 0.1 s), with the same back-off and ``T``
-to 1e-6 (complete model, LGR N = 200, 15 of 16 rounding-level perturbations hyperextending,
-``benchmarks/bench_path_spread.py``). A solution read from a file has no multipliers and gets
-:data:`WARM_IPOPT`."""
+problem differs by a back-off of ~1e-5 rad, so the old multipliers are nearly the new ones and IPOPT need not
+rebuild them; a solution read from a file has none and gets :data:`WARM_IPOPT` (see
+docs/decisions.md#guard-primal-dual)."""
 
 
 def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
@@ -275,9 +258,9 @@ def _loss(solution: Solution, reference: Solution) -> float:
 
 NLPSOL_OPTIONS = {"print_time": False, "error_on_fail": False, "no_nlp_grad": True}
 """CasADi's own options of every solver. ``no_nlp_grad`` skips building the Lagrangian-gradient function CasADi
-uses only to recompute multipliers after the solve; IPOPT's own ``lam_x``/``lam_g`` are returned unchanged (kept
-as ``Solution.multipliers`` for the guard's primal-dual re-solve). It was 58 % of the solver build, complete model
-N = 100 0.65 → 0.27 s."""
+uses only to recompute multipliers after the solve, a large share of the build; IPOPT's own ``lam_x``/``lam_g`` are
+returned unchanged (kept as ``Solution.multipliers`` for the guard's primal-dual re-solve; see
+docs/decisions.md#no-nlp-grad)."""
 
 
 def _solve_once(
