@@ -1,19 +1,17 @@
 """The hyperextension guard: back ``φ ≥ 0`` off until the control keeps it on the exact model.
 
 The optimiser works on the smoothed model and a finite transcription; its control can therefore carry the exact
-(unsmoothed) model a little past full extension even though ``φ ≥ 0`` holds at every collocation point. Measured
-on minimum-time extension: the complete model (LGR, N = 100, adapted mesh) replays to 6.0e-6 rad past
-extension, the reduced one at N = 200 6.5e-6 rad, trapezoidal meshes of 10–30 intervals 2e-4 to 4e-3 rad.
+(unsmoothed) model a little past full extension even though ``φ ≥ 0`` holds at every collocation point (by
+micro-radians on fine meshes, milliradians on coarse trapezoidal ones; see docs/decisions.md#guard).
 
 After a solve, :func:`guard_hyperextension` replays the control (:func:`ocp.replay.replay`). If the replay's
 smallest angle ``φ_min`` is negative, it re-solves on the same mesh, warm-started from the solution (primal and
 dual: ``Solution.multipliers``, ``ocp.solve.WARM_DUAL_IPOPT``), with the constraint backed off by
 ``δ = 2·|φ_min|``: ``φ ≥ δ`` along the path and, where the problem fixes ``φ(T)`` below ``δ``, ``φ(T) = δ``.
 The replay's error is near-linear in such a small shift, so the new replay lands about ``|φ_min|`` short of
-extension instead of past it (complete model, N = 100: −6.0e-6 → +6.0e-6 rad, 5 more iterations). It tries up to
-:data:`ATTEMPTS` times, adding ``2·|φ_min|`` each time (complete Hermite–Simpson at N = 100 took two; the
-complete model's maximum-impulse optimum two, to δ = 7.6e-3 rad). The returned solution is the backed-off
-problem's (``Solution.problem`` and ``phi_backoff`` say so), with every stage's iterations and seconds counted.
+extension instead of past it. It tries up to :data:`ATTEMPTS` times, adding ``2·|φ_min|`` each time. The
+returned solution is the backed-off problem's (``Solution.problem`` and ``phi_backoff`` say so), with every
+stage's iterations and seconds counted.
 """
 
 from __future__ import annotations

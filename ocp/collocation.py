@@ -12,26 +12,22 @@ Time is normalised, ``t = T·τ`` with ``τ ∈ [0, 1]`` split into ``N`` interv
 The end point of one interval is the start point of the next (one shared variable), so continuity needs no
 constraint. A free final time is posed sparsely: each interval carries its own copy ``T_k`` of the final time
 with the linking constraints ``T_k = T_{k−1}``, ``h_k = φ_k·T_k`` and ``T = Σ h_k``, instead of one ``T`` that
-couples every defect (a dense column in the Jacobian and a dense row and column in the Hessian, which made
-MUMPS' factorisation blow up at N = 200: 229 s and 850 iterations, against 4.8 s and 341 with this form).
+couples every defect (a dense column in the Jacobian and a dense row and column in the Hessian, which slows MUMPS'
+factorisation by orders of magnitude; see docs/decisions.md#sparse-free-final-time).
 
 The NLP is built in MX, vectorised: the dynamics are evaluated at all collocation points in one mapped call of
 :func:`dynamics.ode_function` (its smoothed form), path outputs in one mapped call of
-:func:`dynamics.outputs_function`, and the defects are sparse linear combinations of those (set-up 0.02–0.1 s;
-``CollocationOptions.expand`` then turns it into SX for faster iterations). Variables are scaled by each
-state's typical magnitude and the defects by the same scales; they are laid out interval by interval (``n_k``,
-``T_k``, then the states of the interval's points) so that the KKT matrix is banded.
+:func:`dynamics.outputs_function`, and the defects are sparse linear combinations of those
+(``CollocationOptions.expand`` then turns it into SX for faster iterations). Variables are scaled by each state's
+typical magnitude and the defects by the same scales; they are laid out interval by interval (``n_k``, ``T_k``,
+then the states of the interval's points) so that the KKT matrix is banded.
 
 Every state, at every point of every interval, carries the bounds ``φ ≥ 0``, (where ``a`` is a state)
 ``0 ≤ a ≤ 1``; ``lm``, where it is a state, is kept where the force–length curve is positive
 (``|lm/lmopt − 1| < 0.95·w``), the region where the model is meaningful. The model's own sign conditions (the
 reduced model's ``Ft ≥ 0``) hold at the mesh nodes only: between them the collocation polynomial may dip below 0
-by its transcription error (measured: −0.016 N against a 1575 N peak, reduced model, LGR-3, N = 200), where the
-model stays defined (compression stiffness ``kc``). Bounded at the interior points too, the degree-3 polynomial of
-the force rising from 0 touched the bound at the first Radau point of the first 41 µs interval, and the optimum
-stopped that interval's input at 0.46 instead of 1: a spurious optimum (``T`` 0.248449 against 0.248425 s at
-N = 100) that took 265–784 iterations (median 430, 4.1 s, 12 perturbations); with node bounds 58–160 iterations
-(0.37–0.95 s, ``T`` 0.248432 s, as Hermite–Simpson and trapezoidal at N = 200).
+by its transcription error, where the model stays defined (compression stiffness ``kc``), while bounding the
+interior points too produced a spurious optimum (see docs/decisions.md#node-sign-bounds).
 """
 
 from __future__ import annotations

@@ -26,9 +26,8 @@ if TYPE_CHECKING:
 
 REACH_TOL = 1e-4
 """[rad] A target angle that no full-activation burst of up to 0.6 s brings the leg within this of is
-unreachable (a clear error). The guess' own burst stops within 1e-3 rad, and that tolerance once decided
-reachability too: on the complete model at Bm = 300 N·s/m the best burst stops 0.8 mrad short of extension,
-and the NLP then returned "optima" whose replays stopped 3–32 mrad short."""
+unreachable (a clear error), tighter than the guess' own 1e-3 rad so that a target just out of reach is not
+"solved" with a replay that stops short (see docs/decisions.md#reach-tolerance)."""
 
 
 @dataclass(frozen=True)

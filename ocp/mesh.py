@@ -3,8 +3,8 @@
 A uniform mesh wastes intervals on the slow swing of the leg and cannot resolve the fast transients: the
 activation onset (``τact = 1.2 ms``) and, in the models with muscle mass, the tendon–mass mode (about 818 rad/s,
 damping ratio 0.17) that rings after activation onset and after switch-off. On the complete model the
-optimiser exploits those unresolved transients (the non-L-stable schemes most): uniform meshes of 50–200
-intervals gave ``T`` from 0.2642 to 0.2736 s with replays up to 9 mrad short of extension.
+optimiser exploits those unresolved transients (the non-L-stable schemes most), and ``T`` and the replay then
+depend on the mesh (see docs/decisions.md#adapted-meshes).
 
 :func:`adapted_mesh` equidistributes a local-error monitor along a trajectory (the forward-simulated guess, or
 the replay of a previous solution): on a fine grid of ``M`` cells it takes the trapezoidal defect of the

@@ -9,8 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from .options import CollocationOptions
 from .problem import OcpProblem
 from .solution import Solution, SolveFailed
@@ -72,8 +70,3 @@ def solve_multistart(
         assert last_error is not None
         raise last_error
     return MultiStartResult(best, tuple(attempts))
-
-
-def objective_spread(result: MultiStartResult) -> float:
-    objs = np.array([a.objective for a in result.attempts if a.objective is not None])
-    return float(objs.max() - objs.min())
