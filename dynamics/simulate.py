@@ -8,48 +8,28 @@ Integrators (``method``):
 
 * ``"cvodes"``, the default: SUNDIALS' CVODES (variable-order BDF, compiled) through ``casadi.integrator``, with
   CasADi's exact Jacobian. :func:`cvodes_integrator` builds one integrator per model, smoothing, tolerances and
-  grid size (about 8 ms) and caches it: it integrates one input segment in normalised time ``τ ∈ [0, 1]`` with the
+  grid size and caches it: it integrates one input segment in normalised time ``τ ∈ [0, 1]`` with the
   segment's length and the input's values at its ends as parameters, so every input that is affine between its
   breakpoints (``Passive``, ``Burst``, ``PiecewiseConstant``, ``PiecewiseLinear``) reuses it across segments and
   runs. Samples: an output grid at most :data:`CVODES_OUTPUT_STEP` (1 ms) apart, power-of-two intervals per
   segment (at least 16, so short segments are sampled densely) and a geometric head after each restart for the
   fast transient of an input jump. Dense output: a cubic Hermite spline through the samples with the slopes
   ``f(x, n, p)``, built (like the outputs) on first use. CVODES runs at a tenth of the nominal tolerances
-  (:data:`CVODES_TOLERANCE_FACTOR`), where its global error comes close to LSODA's at the nominal ones.
+  (:data:`CVODES_TOLERANCE_FACTOR`). The default because it is many times faster than LSODA on the thesis runs at
+  the same table quantities and finishes the runs LSODA stalls on (see docs/decisions.md#cvodes-default).
 * ``"LSODA"``, ``"BDF"``, ``"Radau"``: scipy's ``solve_ivp`` with the CasADi Jacobian and the methods' own
   dense output. LSODA switches between Adams and BDF by its own stiffness detection.
 
-Measured (``benchmarks/bench_simulate.py``, the 24 runs of Tables 7.1–7.3 at rtol 1e-8, median of 5 on a shared
-2-core machine, integration only): cvodes 0.26 s in total, 3.7–46 ms a run (run 8: 9.9 ms, 4304 evaluations);
-LSODA 4.48 s for the 21 runs it finishes (52–759 ms; run 8: 166 ms, 3165 evaluations), on which cvodes takes
-0.21 s, 21 times less; LSODA stalls on runs 4, 6 and 22, where cvodes takes 39, 4.6 and 8.1 ms and Radau 5.5, 0.45
-and 0.89 s; Radau 24.3 s for all 24. With the table quantities extracted from dense output as well: cvodes 0.44 s,
-LSODA 4.41 s. cvodes and LSODA agree on every table quantity to 1.1e-7 (Max V 3.5e-8, Max Ft 1.1e-7, extension
-2.6e-8 rad); cvodes and Radau on runs 6 and 22 to 3.2e-6; run 4, not a target (erratic), differs by 0.6 % in Max Ft
-(144.2 N, Radau 143.4 N). Against a reference (cvodes at rtol 1e-11 on a 0.1 ms grid; on runs 2, 10 and 24 within
-5e-8 of LSODA at rtol 1e-11) cvodes is within 3.2e-6 on the 23 targets, LSODA (Radau on 6 and 22) within 1.3e-7.
-
 What cvodes does not do as well:
 
-* Between samples the Hermite spline is off by up to about 1e-4 of a state's scale (:data:`STATE_SCALE`) at a
-  kink of the solution (a state-dependent switch: the reduced model's ``a = c``, ``Kt`` at ``Ft = 0``) and in the
-  first milliseconds after an input jump, where LSODA's and Radau's interpolants, sitting on their own small
-  steps, stay within the tolerance. The samples themselves are as accurate as the integration. In ``ocp.replay``
-  (rtol 1e-10, the min-time solutions of all four models, N = 100) that leaves every reported figure unchanged to
-  four digits (replay minus optimum: up to 54 N and 1.8 mrad) while cvodes takes 150–230 ms against LSODA's
-  490–580 ms; on the dense grid cvodes' states are within 3.5e-5 N and 6e-6 rad/s of Radau's, LSODA's within
-  3.4e-6 N and 2e-8 rad/s.
-* Sustained activation of the models with muscle mass (complete, simplified complete; e.g. a burst longer than
-  0.3 s): at full extension the fibre velocity comes to rest where the force–velocity cube root's slope is
-  infinite (likely cause: Newton's method near an infinite slope; on a pure cube root it diverges), the step size
-  collapses and CVODES gives up with CV_TOO_MUCH_WORK after about 0.2 s. ``fallback`` (default Radau) then
-  re-integrates that segment; with ``fallback=None`` the failure raises :class:`SimulationFailed` with CasADi's
-  message. Of 77 cases tried (four models, three parameter sets, bursts of 0.2–3 s, random piecewise-constant
-  inputs, smoothed models) CVODES failed on 16, all of which Radau finished (39 s for all 77 with the fallback;
-  Radau alone 125 s; LSODA stalled or failed on 10). Options did not cure it: 13 failed with
-  ``newton_scheme="gmres"``, 10 with ``nonlin_conv_coeff=0.01`` (which slows run 14 threefold).
-* Run 14 (Mm = 0.05) chatters about ``Ft = 0`` near rest after 2.5 s: about 22000 CVODES steps, more than 20000
-  of them inside one output interval (hence :data:`CVODES_MAX_NUM_STEPS`), 46 ms in all.
+* Between samples the Hermite spline is less accurate than LSODA's and Radau's own interpolants at a kink of the
+  solution (a state-dependent switch) and just after an input jump; the samples themselves are as accurate as the
+  integration (see docs/decisions.md#cvodes-dense-output).
+* Sustained activation of the models with muscle mass (complete, simplified complete): at full extension the
+  fibre velocity comes to rest where the force–velocity cube root's slope is infinite, the step size collapses and
+  CVODES gives up with CV_TOO_MUCH_WORK. ``fallback`` (default Radau) then re-integrates that segment; with
+  ``fallback=None`` the failure raises :class:`SimulationFailed` with CasADi's message (see
+  docs/decisions.md#cvodes-sustained-activation).
 """
 
 from __future__ import annotations
@@ -86,11 +66,11 @@ METHODS: tuple[str, ...] = ("cvodes", "LSODA", "BDF", "Radau")
 """Integrators of :func:`simulate`: CasADi's CVODES (compiled BDF) and scipy's three stiff ones."""
 
 DEFAULT_METHOD = "cvodes"
-""":func:`simulate`'s default integrator (module docstring: measured figures)."""
+""":func:`simulate`'s default integrator (see docs/decisions.md#cvodes-default)."""
 
 DEFAULT_FALLBACK = "Radau"
 """Where cvodes fails (or cannot take the input), :func:`simulate` integrates the segment with this method: Radau
-finished every case we tried, where LSODA stalls on some (``problems.thesis_runs.STALL_METHOD``)."""
+finished every case we tried, where LSODA stalls on some (see docs/decisions.md#lsoda-stalls)."""
 
 CVODES_OUTPUT_STEP = 1e-3
 """Largest spacing [s] of the cvodes output grid; a segment gets ``2^k >= span/step`` equal intervals."""
@@ -105,10 +85,12 @@ the spacing reaches the uniform one (about 200 extra samples per segment)."""
 
 CVODES_TOLERANCE_FACTOR = 0.1
 """cvodes integrates at ``rtol·0.1`` and ``atol_scale·0.1``: at the same nominal tolerance CVODES' global error
-across the tendon-stiffness switch at ``Ft = 0`` (passive run 2) was 1000 times LSODA's, 4.6e-5 in Max Ft."""
+across the tendon-stiffness switch at ``Ft = 0`` was far above LSODA's (see
+docs/decisions.md#cvodes-tolerance-factor)."""
 
 CVODES_MAX_NUM_STEPS = 100_000
-"""CVODES' ``max_num_steps``: most internal steps between two output times before it gives up (CV_TOO_MUCH_WORK)."""
+"""CVODES' ``max_num_steps``: most internal steps between two output times before it gives up (CV_TOO_MUCH_WORK);
+large enough for a chattering run (see docs/decisions.md#cvodes-max-num-steps)."""
 
 _AFFINE_INPUTS = (Passive, Burst, PiecewiseConstant, PiecewiseLinear)
 """Input classes that are affine in time between breakpoints, which is what the cvodes backend integrates."""
