@@ -3,7 +3,17 @@
 from .base import UNITS, KneeModel, Model, jacobian_function, ode_function, outputs_function
 from .complete import Complete
 from .components import Smoothing
-from .controls import Burst, Control, FunctionControl, Inputs, Passive, PiecewiseConstant, PiecewiseLinear, as_inputs
+from .controls import (
+    AnyInputs,
+    Burst,
+    Control,
+    FunctionControl,
+    Inputs,
+    Passive,
+    PiecewiseConstant,
+    PiecewiseLinear,
+    as_inputs,
+)
 from .minimal import Minimal
 from .parameters import PASSIVE_EP, KneeParameters
 from .reduced import Reduced
@@ -32,6 +42,7 @@ __all__ = [
     "MODELS",
     "PASSIVE_EP",
     "UNITS",
+    "AnyInputs",
     "Burst",
     "Complete",
     "Control",

@@ -22,7 +22,7 @@ from dataclasses import replace
 
 from .problem import OcpProblem
 from .replay import ReplayReport, replay
-from .solution import Solution, SolveFailed
+from .solution import Solution, SolveFailed, Stage
 
 ATTEMPTS = 3
 """Re-solves the guard tries before it returns a solution whose replay still hyperextends (noted in ``guess``)."""
@@ -32,28 +32,31 @@ Resolve = Callable[[OcpProblem, Solution], Solution]
 
 
 def backed_off(problem: OcpProblem, delta: float) -> OcpProblem:
-    """``problem`` with ``φ ≥ δ`` along the path and a fixed ``φ(T)`` raised to at least ``δ`` [rad]."""
+    """``problem`` with its model's limit state (the knee's ``φ``) held ``≥ δ`` along the path and a fixed final
+    value raised to at least ``δ``."""
     if not delta > 0:
-        raise ValueError(f"back-off delta must be > 0 rad, got {delta!r}")
-    lo, hi = problem.bounds.get("phi", (None, None))
+        raise ValueError(f"back-off delta must be > 0, got {delta!r}")
+    name = problem.model.limit_state
+    lo, hi = problem.bounds.get(name, (None, None))
     if hi is not None and hi < delta:
-        raise ValueError(f"cannot back phi off by {delta:g} rad: its upper bound is {hi:g} rad")
+        raise ValueError(f"cannot back {name} off by {delta:g}: its upper bound is {hi:g}")
     terminal = dict(problem.terminal)
-    if "phi" in terminal:
-        terminal["phi"] = max(terminal["phi"], delta)
+    if name in terminal:
+        terminal[name] = max(terminal[name], delta)
     return replace(
         problem,
         terminal=terminal,
-        bounds={**problem.bounds, "phi": (max(lo if lo is not None else 0.0, delta), hi)},
-        description=f"{problem.description} (phi >= 0 backed off by {delta:.3g} rad)".strip(),
+        bounds={**problem.bounds, name: (max(lo if lo is not None else 0.0, delta), hi)},
+        description=f"{problem.description} ({name} >= 0 backed off by {delta:.3g})".strip(),
     )
 
 
 def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
     """Replay ``solution`` and back ``φ ≥ 0`` off while the replay hyperextends (see the module docstring).
 
-    The result carries its replay (``replay_report``) and the seconds the replays took (``guard_time_s``); its
-    ``options`` stay ``solution``'s (the re-solves only add warm-start settings).
+    The result carries its replay (``replay_report``), the seconds the replays took (``guard_time_s``), one
+    :class:`~ocp.solution.Stage` per re-solve and, in ``notes``, what the guard could not mend; its ``options``
+    stay ``solution``'s. A model without a limit state is only replayed.
     """
     spent = [0.0]
 
@@ -67,9 +70,10 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
     original = current = solution
     report = timed_replay(solution)
     iterations, wall, build = solution.iterations, solution.wall_time_s, solution.build_time_s
-    notes: list[str] = []
+    stages, notes = list(solution.stages), list(solution.notes)
     delta = solution.phi_backoff
-    for _ in range(ATTEMPTS):
+    name = solution.model.limit_state
+    for _ in range(ATTEMPTS if name is not None else 0):
         if not _hyperextends(report):
             break
         overshoot = -report.min_phi
@@ -79,30 +83,33 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
         except ValueError as exc:  # an upper bound on φ below δ: nothing to back off into
             notes.append(f"no back-off possible: {exc}")
             break
+        why = f"replay went {overshoot:.2e} past {name} = 0: re-solved with {name} >= {delta:.2e}"
         try:
             resolved = resolve(problem, current)
         except SolveFailed as exc:
             iterations += exc.iterations
             wall += exc.wall_time_s
-            notes.append(f"re-solve with phi >= {delta:.2e} rad failed: {exc.status}, {exc.iterations} it")
+            stages.append(
+                Stage("guard", current.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "", why)
+            )
+            notes.append(f"the re-solve with {name} >= {delta:.2e} failed: {exc.status}")
             break
         iterations += resolved.iterations
         wall += resolved.wall_time_s
         build += resolved.build_time_s
-        notes.append(
-            f"replay went {overshoot:.2e} rad past extension: re-solved with phi >= {delta:.2e} rad "
-            f"({resolved.iterations} it, {resolved.wall_time_s:.2f} s)"
-        )
+        stages.extend(replace(st, note=why) for st in resolved.stages)
         current = replace(resolved, options=original.options, phi_backoff=delta)
         report = timed_replay(current)
-    if _hyperextends(report):
-        notes.append(f"the replay still goes {-report.min_phi:.2e} rad past extension")
+    if name is not None and _hyperextends(report):
+        notes.append(f"the replay still goes {-report.min_phi:.2e} past {name} = 0")
     return replace(
         current,
         iterations=iterations,
         wall_time_s=wall,
         build_time_s=build,
-        guess="; ".join([original.guess, *notes]),
+        guess=original.guess,
+        stages=tuple(stages),
+        notes=tuple(notes),
         replay_report=report,
         guard_time_s=original.guard_time_s + spent[0],
     )

@@ -1,13 +1,8 @@
 """Direct collocation: coefficients and the transcription of an :class:`~ocp.problem.OcpProblem` into an NLP.
 
 Time is normalised, ``t = T·τ`` with ``τ ∈ [0, 1]`` split into ``N`` intervals of lengths ``h_k = T·φ_k``
-(equal, ``φ_k = 1/N``, unless the options grade the mesh). On interval ``k`` the neural input is one constant
-``n_k ∈ [0, 1]`` and the state is a polynomial through the scheme's points:
-
-* ``lgr``: Legendre–Gauss–Radau of degree ``d`` (points ``0, τ₁ … τ_d = 1``), collocation at ``τ₁ … τ_d``
-  (Radau IIA, order ``2d − 1``);
-* ``hermite-simpson``: separated form, points ``0, ½, 1``, midpoint state a variable, order 4;
-* ``trapezoidal``: points ``0, 1``, order 2.
+(a :class:`~ocp.mesh.MeshLayout`). On interval ``k`` each input is one constant ``u_k`` and the state is a
+polynomial through the scheme's points (:mod:`ocp.schemes`).
 
 The end point of one interval is the start point of the next (one shared variable), so continuity needs no
 constraint. A free final time is posed sparsely: each interval carries its own copy ``T_k`` of the final time
@@ -19,15 +14,17 @@ The NLP is built in MX, vectorised: the dynamics are evaluated at all collocatio
 :func:`dynamics.ode_function` (its smoothed form), path outputs in one mapped call of
 :func:`dynamics.outputs_function`, and the defects are sparse linear combinations of those
 (``CollocationOptions.expand`` then turns it into SX for faster iterations). Variables are scaled by each state's
-typical magnitude and the defects by the same scales; they are laid out interval by interval (``n_k``, ``T_k``,
-then the states of the interval's points) so that the KKT matrix is banded.
+typical magnitude (``Model.scale``) and the defects by the same scales; they are laid out interval by interval
+(``u_k``, ``T_k``, then the states of the interval's points) so that the KKT matrix is banded.
 
-Every state, at every point of every interval, carries the bounds ``φ ≥ 0``, (where ``a`` is a state)
-``0 ≤ a ≤ 1``; ``lm``, where it is a state, is kept where the force–length curve is positive
-(``|lm/lmopt − 1| < 0.95·w``), the region where the model is meaningful. The model's own sign conditions (the
-reduced model's ``Ft ≥ 0``) hold at the mesh nodes only: between them the collocation polynomial may dip below 0
-by its transcription error, where the model stays defined (compression stiffness ``kc``), while bounding the
-interior points too produced a spurious optimum (see docs/decisions.md#node-sign-bounds).
+Every state, at every point of every interval, carries the model's ``state_bounds`` (the knee's ``φ ≥ 0``,
+``0 ≤ a ≤ 1``, the fibre-length range) and the problem's bounds; the model's ``node_bounds`` (the reduced model's
+``Ft ≥ 0``) hold at the mesh nodes only: between them the collocation polynomial may dip below 0 by its
+transcription error, where the model stays defined (compression stiffness ``kc``), while bounding the interior
+points too produced a spurious optimum (see docs/decisions.md#node-sign-bounds).
+
+:func:`transcribe` runs the steps in order: variable layout, variable bounds, time, defects, path constraints,
+terminal conditions, objective.
 """
 
 from __future__ import annotations
@@ -38,55 +35,14 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from dynamics import OUTPUT_UNITS, ode_function, outputs_function
-from dynamics.simulate import STATE_SCALE
+from dynamics import Model, ode_function, outputs_function
 
+from .mesh import MeshLayout
 from .options import CollocationOptions
-from .problem import FreeTime, MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
+from .problem import FreeTime, OcpProblem
+from .schemes import Scheme
 
-OUTPUT_SCALE = {"N": 1000.0, "m": 0.1, "m/s": 0.5, "N*m": 10.0, "N/m": 1e5, "-": 1.0, "rad/s^2": 100.0}
-
-
-@dataclass(frozen=True)
-class Scheme:
-    """Points of one interval in normalised time, and how to build its defects and quadrature."""
-
-    name: str
-    tau: np.ndarray
-    """Points in [0, 1]; the first is the interval's start, the last its end."""
-    quadrature: np.ndarray
-    """Weights of ``∫₀¹ g dτ ≈ Σ w_j g(τ_j)`` over all points."""
-    derivative: np.ndarray | None = None
-    """LGR only: ``C[r, j] = dℓ_r/dτ(τ_j)`` for the Lagrange basis ``ℓ_r``."""
-
-    @property
-    def m(self) -> int:
-        """Number of new points per interval (all but the shared start)."""
-        return self.tau.size - 1
-
-
-def lagrange_basis(tau: np.ndarray) -> list[np.poly1d]:
-    """The Lagrange polynomials through the points ``tau``."""
-    basis = []
-    for r in range(tau.size):
-        poly = np.poly1d([1.0])
-        for s in range(tau.size):
-            if s != r:
-                poly *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
-        basis.append(poly)
-    return basis
-
-
-def make_scheme(options: CollocationOptions) -> Scheme:
-    if options.scheme == "lgr":
-        tau = np.array([0.0, *ca.collocation_points(options.degree, "radau")])
-        basis = lagrange_basis(tau)
-        deriv = np.array([[basis[r].deriv()(tau[j]) for j in range(tau.size)] for r in range(tau.size)])
-        quad = np.array([basis[r].integ()(1.0) for r in range(tau.size)])
-        return Scheme("lgr", tau, quad, deriv)
-    if options.scheme == "hermite-simpson":
-        return Scheme("hermite-simpson", np.array([0.0, 0.5, 1.0]), np.array([1.0, 4.0, 1.0]) / 6.0)
-    return Scheme("trapezoidal", np.array([0.0, 1.0]), np.array([0.5, 0.5]))
+EMPTY = ca.MX(0, 1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +51,7 @@ class Transcription:
 
     problem: OcpProblem
     options: CollocationOptions
-    scheme: Scheme
+    layout: MeshLayout
     nlp: dict[str, Any]
     lbx: np.ndarray
     ubx: np.ndarray
@@ -104,89 +60,52 @@ class Transcription:
     state_index: np.ndarray
     """``(n_states, N·m + 1)`` indices into the variable vector, point by point."""
     control_index: np.ndarray
-    """``(N,)`` indices of ``n_k``."""
+    """``(n_inputs, N)`` indices of the interval inputs ``u_k``."""
     input_scale: np.ndarray
-    """``(N,)``: ``n_k = w[control_index[k]]·input_scale[k]`` (the same for intervals sharing an input)."""
+    """``(N,)``: ``u_k = w[control_index[:, k]]·input_scale[k]``."""
     step_index: np.ndarray | None
-    """``(N,)`` indices of the interval steps ``h_k`` (free final time), or ``None``."""
-    state_scale: np.ndarray
+    """``(N,)`` indices of the interval copies ``T_k`` of a free final time, or ``None``."""
     time_scale: float
     g_blocks: dict[str, slice]
-    objective_scale: float
+    objective_value: ca.Function
+    """``w -> objective`` in physical units (without the control regularisation)."""
+
+    @property
+    def scheme(self) -> Scheme:
+        return self.options.scheme
 
     @property
     def n_intervals(self) -> int:
-        return self.options.n_intervals
+        return self.layout.n_intervals
+
+    @property
+    def state_scale(self) -> np.ndarray:
+        return self.problem.model.state_scale
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(states (n_states, N·m + 1), controls (N,), T)`` in physical units."""
+        """``(states (n_states, N·m + 1), inputs (n_inputs, N), T)`` in physical units."""
         w = np.asarray(w, dtype=float).ravel()
         X = w[self.state_index] * self.state_scale[:, None]
-        U = w[self.control_index] * self.input_scale
-        T = self.time_of(w)
-        return X, U, T
+        U = w[self.control_index] * self.input_scale[None, :]
+        return X, U, self.time_of(w)
 
     def time_of(self, w: np.ndarray) -> float:
         if self.step_index is None:
             return float(self.problem.final_time)
-        return float(np.dot(w[self.step_index], self.options.mesh_fractions())) * self.time_scale
+        return float(np.dot(w[self.step_index], self.layout.array())) * self.time_scale
 
     def pack(self, X: np.ndarray, U: np.ndarray, T: float) -> np.ndarray:
         """The flat, scaled variable vector of physical-unit arrays (for initial guesses)."""
         w = np.zeros(self.lbx.size)
         w[self.state_index] = np.asarray(X) / self.state_scale[:, None]
-        w[self.control_index] = np.asarray(U) / self.input_scale
+        w[self.control_index] = np.asarray(U).reshape(self.control_index.shape) / self.input_scale[None, :]
         if self.step_index is not None:
             w[self.step_index] = T / self.time_scale
         return np.clip(w, self.lbx, self.ubx)
 
     def point_times(self, T: float) -> np.ndarray:
         """Times of all state points, ``(N·m + 1,)``."""
-        return point_times(self.options.mesh_fractions(), self.scheme.tau, T)
-
-
-def _sparse(a: np.ndarray) -> ca.DM:
-    """A numeric matrix as a sparse CasADi DM (only its nonzeros enter the expression graph)."""
-    cols, rows = np.nonzero(a.T)  # column-major, the order of CasADi's nonzeros
-    sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], rows.tolist(), cols.tolist())
-    return ca.DM(sp, a[rows, cols].tolist())
-
-
-def _defect_matrices(sch: Scheme, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Where the dynamics are evaluated and how defects combine states and derivatives.
-
-    Returns ``(cols, ks, A, B, def_k)``: evaluation ``e`` is at point ``cols[e]`` with interval ``ks[e]``'s input;
-    defect ``d`` (of interval ``def_k[d]``) is ``Σ_c X[:, c]·A[c, d] − h·Σ_e F[:, e]·B[e, d]``.
-    """
-    m = sch.m
-    n_points = N * m + 1
-    if sch.name == "lgr":
-        cols = (np.arange(N)[:, None] * m + np.arange(1, m + 1)[None, :]).ravel()
-        ks = np.repeat(np.arange(N), m)
-        A = np.zeros((n_points, N * m))
-        for k in range(N):
-            for j in range(1, m + 1):
-                A[k * m : k * m + m + 1, k * m + j - 1] = sch.derivative[:, j]
-        return cols, ks, A, np.eye(N * m), ks.copy()
-    # Hermite–Simpson and trapezoidal: evaluate at every point of the interval with its own input
-    cols = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
-    ks = np.repeat(np.arange(N), m + 1)
-    if sch.name == "hermite-simpson":
-        A = np.zeros((n_points, 2 * N))
-        B = np.zeros((3 * N, 2 * N))
-        for k in range(N):
-            c0 = 2 * k
-            A[[c0, c0 + 1, c0 + 2], 2 * k] = [-0.5, 1.0, -0.5]  # x_m − (x0 + x1)/2 − h/8·(f0 − f1)
-            B[[3 * k, 3 * k + 2], 2 * k] = [1.0 / 8.0, -1.0 / 8.0]
-            A[[c0, c0 + 2], 2 * k + 1] = [-1.0, 1.0]  # x1 − x0 − h/6·(f0 + 4 f_m + f1)
-            B[[3 * k, 3 * k + 1, 3 * k + 2], 2 * k + 1] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0]
-        return cols, ks, A, B, np.repeat(np.arange(N), 2)
-    A = np.zeros((n_points, N))
-    B = np.zeros((2 * N, N))
-    for k in range(N):
-        A[[k, k + 1], k] = [-1.0, 1.0]  # x1 − x0 − h/2·(f0 + f1)
-        B[[2 * k, 2 * k + 1], k] = [0.5, 0.5]
-    return cols, ks, A, B, np.arange(N)
+        return point_times(self.layout.array(), self.scheme.tau, T)
 
 
 def point_times(fractions: np.ndarray, tau: np.ndarray, T: float) -> np.ndarray:
@@ -197,174 +116,266 @@ def point_times(fractions: np.ndarray, tau: np.ndarray, T: float) -> np.ndarray:
     return T * np.concatenate([[0.0], inner.ravel()])
 
 
-def _state_bounds(problem: OcpProblem, node: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper bounds of the states at a mesh node (``node``) or at an interior collocation point, where
-    the model's sign conditions do not apply (module docstring)."""
-    model, p = problem.model, problem.params
-    lo = np.full(model.n_states, -np.inf)
-    hi = np.full(model.n_states, np.inf)
-    lo[model.index("phi")] = 0.0
-    for name in model.nonnegative if node else ():
-        lo[model.index(name)] = 0.0
-    if "a" in model.state_names:
-        lo[model.index("a")], hi[model.index("a")] = 0.0, 1.0
-    if "lm" in model.state_names:
-        i = model.index("lm")
-        lo[i], hi[i] = p.lmopt * (1.0 - 0.95 * p.w), p.lmopt * (1.0 + 0.95 * p.w)
-    for name, (blo, bhi) in problem.bounds.items():
-        if name in model.state_names:
-            i = model.index(name)
-            if blo is not None:
-                lo[i] = max(lo[i], blo)
-            if bhi is not None:
-                hi[i] = min(hi[i], bhi)
-    return lo, hi
+def _sparse(a: np.ndarray) -> ca.DM:
+    """A numeric matrix as a sparse CasADi DM (only its nonzeros enter the expression graph)."""
+    cols, rows = np.nonzero(a.T)  # column-major, the order of CasADi's nonzeros
+    sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], rows.tolist(), cols.tolist())
+    return ca.DM(sp, a[rows, cols].tolist())
 
 
-def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcription:
-    """Build the NLP ``min f(w) s.t. lbg ≤ g(w) ≤ ubg, lbx ≤ w ≤ ubx`` of ``problem``."""
-    model, sch, N = problem.model, make_scheme(options), options.n_intervals
-    ns, m = model.n_states, sch.m
-    f = ode_function(model, problem.smoothing)
-    fo = outputs_function(model, problem.smoothing)
-    out_names = list(OUTPUT_UNITS)
-    p = ca.DM(problem.params.vector())
-    scale = np.array([STATE_SCALE[s] for s in model.state_names])
-    x_lo, x_hi = _state_bounds(problem)
-    inner_lo, inner_hi = _state_bounds(problem, node=False)
-    x0 = problem.initial_state()
+# --- step 1: variable layout ------------------------------------------------------------------------------
 
+
+@dataclass(frozen=True)
+class _Layout:
+    state_index: np.ndarray
+    control_index: np.ndarray
+    step_index: np.ndarray | None
+    n_w: int
+
+
+def _variable_layout(model: Model, m: int, N: int, free: bool) -> _Layout:
+    """Interval by interval: the inputs, the interval's copy of ``T`` (free final time), the points' states."""
+    ns, nu = model.n_states, model.n_inputs
     n_points = N * m + 1
-    free = problem.free_time
-    frac = options.mesh_fractions()
-    group = np.arange(N) if options.shared_inputs is None else np.asarray(options.shared_inputs)
-    n_w = ns * n_points + int(group[-1]) + 1 + (N if free else 0)
-    w = ca.MX.sym("w", n_w)
-    lbx, ubx = np.full(n_w, -np.inf), np.full(n_w, np.inf)
     state_index = np.zeros((ns, n_points), dtype=int)
-    control_index = np.zeros(N, dtype=int)
+    control_index = np.zeros((nu, N), dtype=int)
     step_index = np.zeros(N, dtype=int) if free else None
     state_index[:, 0] = np.arange(ns)
     pos = ns
     for k in range(N):
-        if k > 0 and group[k] == group[k - 1]:
-            control_index[k] = control_index[k - 1]  # one input shared with the interval before
-        else:
-            control_index[k] = pos
-            pos += 1
+        control_index[:, k] = np.arange(pos, pos + nu)
+        pos += nu
         if step_index is not None:
             step_index[k] = pos
             pos += 1
         for j in range(1, m + 1):
             state_index[:, k * m + j] = np.arange(pos, pos + ns)
             pos += ns
+    return _Layout(state_index, control_index, step_index, pos)
 
-    lbx[state_index] = (inner_lo / scale)[:, None]
-    ubx[state_index] = (inner_hi / scale)[:, None]
-    lbx[state_index[:, ::m]] = (x_lo / scale)[:, None]
-    ubx[state_index[:, ::m]] = (x_hi / scale)[:, None]
-    lbx[state_index[:, 0]] = ubx[state_index[:, 0]] = x0 / scale
-    span = np.bincount(group, weights=frac)[group]  # the length of each interval's input (shared or not)
-    input_scale = (1.0 / (N * span)) ** options.input_scaling
-    lbx[control_index], ubx[control_index] = 0.0, 1.0 / input_scale
+
+# --- step 2: variable bounds ------------------------------------------------------------------------------
+
+
+def _state_bounds(problem: OcpProblem, node: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper state bounds at a mesh node (``node``) or at an interior collocation point: the model's
+    state bounds, its node bounds at nodes, and the problem's bounds (module docstring)."""
+    model, p = problem.model, problem.params
+    lo = np.full(model.n_states, -np.inf)
+    hi = np.full(model.n_states, np.inf)
+    sources = [model.state_bounds(p), model.node_bounds(p) if node else {}, problem.bounds]
+    for bounds in sources:
+        for name, (blo, bhi) in bounds.items():
+            if name in model.state_names:
+                i = model.index(name)
+                if blo is not None:
+                    lo[i] = max(lo[i], blo)
+                if bhi is not None:
+                    hi[i] = min(hi[i], bhi)
+    return lo, hi
+
+
+def _input_bounds(problem: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The model's input bounds narrowed by the problem's, in input order."""
+    model = problem.model
+    lo, hi = (np.array(v, dtype=float) for v in zip(*(model.input_bounds()[n] for n in model.input_names), strict=True))
+    for name, (blo, bhi) in problem.bounds.items():
+        if name in model.input_names:
+            i = model.input_index(name)
+            lo[i] = lo[i] if blo is None else max(lo[i], blo)
+            hi[i] = hi[i] if bhi is None else min(hi[i], bhi)
+    return lo, hi
+
+
+def _variable_bounds(
+    problem: OcpProblem, lay: _Layout, m: int, input_scale: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    model = problem.model
+    scale = model.state_scale
+    lbx, ubx = np.full(lay.n_w, -np.inf), np.full(lay.n_w, np.inf)
+    x_lo, x_hi = _state_bounds(problem)
+    inner_lo, inner_hi = _state_bounds(problem, node=False)
+    si = lay.state_index
+    lbx[si] = (inner_lo / scale)[:, None]
+    ubx[si] = (inner_hi / scale)[:, None]
+    lbx[si[:, ::m]] = (x_lo / scale)[:, None]
+    ubx[si[:, ::m]] = (x_hi / scale)[:, None]
+    lbx[si[:, 0]] = ubx[si[:, 0]] = problem.initial_state() / scale
+    u_lo, u_hi = _input_bounds(problem)
+    lbx[lay.control_index] = u_lo[:, None] / input_scale[None, :]
+    ubx[lay.control_index] = u_hi[:, None] / input_scale[None, :]
     for name, value in problem.terminal.items():
         if name in model.state_names:
             i = model.index(name)
-            lbx[state_index[i, -1]] = ubx[state_index[i, -1]] = value / scale[i]
+            lbx[si[i, -1]] = ubx[si[i, -1]] = value / scale[i]
+    return lbx, ubx
 
-    if step_index is not None:
-        ft = problem.final_time
-        assert isinstance(ft, FreeTime)
-        time_scale = ft.guess
-        # w[step_index[k]] = T_k/time_scale ≈ 1 (one copy of T per interval), h_k = φ_k·T_k
-        steps = w[step_index].T * ca.DM(time_scale * frac).T
-        lbx[step_index], ubx[step_index] = ft.lower / time_scale, ft.upper / time_scale
-        g_link = w[step_index[1:]] - w[step_index[:-1]]
-    else:
-        time_scale = float(problem.final_time)
-        steps = ca.DM(time_scale * frac).T
-        g_link = ca.MX(0, 1)
-    T = ca.sum2(steps)
 
-    # all states as one (ns, n_points) matrix in physical units; the inputs as a row
-    Xall = ca.reshape(w[state_index.T.ravel()], ns, n_points) * ca.repmat(ca.DM(scale), 1, n_points)
-    U = (w[control_index] * ca.DM(input_scale)).T
-    S = ca.DM(scale)
+# --- step 3: time -----------------------------------------------------------------------------------------
 
-    def evaluate(fun: ca.Function, cols: np.ndarray, ks: np.ndarray) -> list[ca.MX]:
-        """``fun`` at the points ``cols`` with interval ``ks``' input, all in one mapped call."""
+
+def _time(
+    problem: OcpProblem, w: ca.MX, lay: _Layout, frac: np.ndarray, lbx: np.ndarray, ubx: np.ndarray
+) -> tuple[ca.MX, ca.MX, float]:
+    """Interval lengths ``h_k`` (a row), the linking constraints ``T_k = T_{k−1}`` and the time scale; a free
+    final time gets one copy per interval (``w[step_index[k]] = T_k/time_scale``, ``h_k = φ_k·T_k``)."""
+    ft = problem.final_time
+    if lay.step_index is None:
+        time_scale = float(ft)
+        return ca.DM(time_scale * frac).T, EMPTY, time_scale
+    assert isinstance(ft, FreeTime)
+    time_scale = ft.guess
+    steps = w[lay.step_index].T * ca.DM(time_scale * frac).T
+    lbx[lay.step_index], ubx[lay.step_index] = ft.lower / time_scale, ft.upper / time_scale
+    return steps, w[lay.step_index[1:]] - w[lay.step_index[:-1]], time_scale
+
+
+# --- steps 4-7: the expressions ---------------------------------------------------------------------------
+
+
+class _Points:
+    """The transcription's states and inputs as matrices, and the model evaluated on them (the :class:`~ocp.
+    objectives.Quantities` view the objective reads)."""
+
+    def __init__(self, problem: OcpProblem, scheme: Scheme, w: ca.MX, lay: _Layout, steps: Any, input_scale: Any):
+        model = problem.model
+        self.problem, self.model, self.scheme = problem, model, scheme
+        self.N = lay.control_index.shape[1]
+        self.n_points = lay.state_index.shape[1]
+        ns, nu = model.n_states, model.n_inputs
+        self.X = ca.reshape(w[lay.state_index.T.ravel()], ns, self.n_points) * ca.repmat(
+            ca.DM(model.state_scale), 1, self.n_points
+        )
+        self.U = ca.reshape(w[lay.control_index.T.ravel()], nu, self.N) * ca.repmat(ca.DM(input_scale).T, nu, 1)
+        self.p = ca.DM(problem.params.vector())
+        self.steps = steps
+        self.T = ca.sum2(steps)
+        self.time_scale = problem.time_guess()
+        self.f = ode_function(model, problem.smoothing)
+        self.fo = outputs_function(model, problem.smoothing)
+        m = scheme.m
+        self.qcols = (np.arange(self.N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
+        self.qks = np.repeat(np.arange(self.N), m + 1)
+        self._end_outputs: Any = None
+        self._q_outputs: Any = None
+
+    def evaluate(self, fun: ca.Function, cols: np.ndarray, ks: np.ndarray) -> list[ca.MX]:
+        """``fun`` at the points ``cols`` with interval ``ks``' inputs, all in one mapped call."""
         mapped = fun.map(int(cols.size), "serial")
-        res = mapped(Xall[:, cols.tolist()], U[:, ks.tolist()], ca.repmat(p, 1, int(cols.size)))
+        res = mapped(self.X[:, cols.tolist()], self.U[:, ks.tolist()], ca.repmat(self.p, 1, int(cols.size)))
         return list(res) if isinstance(res, tuple | list) else [res]
 
-    # dynamics: defects = (X·A − (F·B) ∘ h) / scale, one column per defect, interval by interval
-    cols, ks, A, B, def_k = _defect_matrices(sch, N)
-    F = evaluate(f, cols, ks)[0]
-    H = ca.repmat(steps[:, def_k.tolist()], ns, 1)
-    defects = (ca.mtimes(Xall, _sparse(A)) - ca.mtimes(F, _sparse(B)) * H) / ca.repmat(S, 1, int(def_k.size))
-    g_dyn = ca.vec(defects)
+    def end_outputs(self) -> Any:
+        if self._end_outputs is None:
+            self._end_outputs = self.fo(self.X[:, -1], self.U[:, -1], self.p)
+        return self._end_outputs
 
-    # path bounds on outputs at every point (interval k's input at its points; the start with n_0)
-    path_names = [k for k in problem.bounds if k not in model.state_names]
-    pcols = np.arange(n_points)
-    pks = np.concatenate([[0], np.repeat(np.arange(N), m)])
-    g_path_parts, path_lo, path_hi = [], [], []
-    if path_names:
-        outs = evaluate(fo, pcols, pks)
-        for name in path_names:
-            oscale = OUTPUT_SCALE[OUTPUT_UNITS[name]]
-            g_path_parts.append(outs[out_names.index(name)].T / oscale)
-            lo, hi = problem.bounds[name]
-            path_lo.append(np.full(n_points, -np.inf if lo is None else lo / oscale))
-            path_hi.append(np.full(n_points, np.inf if hi is None else hi / oscale))
-    g_path = ca.vertcat(*g_path_parts) if g_path_parts else ca.MX(0, 1)
-
-    x_end = Xall[:, -1]
-    u_end = U[:, -1]
-    end_outputs = fo(x_end, u_end, p)
-    g_term_parts, term_lo, term_hi = [], [], []
-    for name, value in problem.terminal.items():
-        if name not in model.state_names:
-            oscale = OUTPUT_SCALE[OUTPUT_UNITS[name]]
-            g_term_parts.append(end_outputs[out_names.index(name)] / oscale)
-            term_lo.append(value / oscale)
-            term_hi.append(value / oscale)
-    g_term = ca.vertcat(*g_term_parts) if g_term_parts else ca.MX(0, 1)
-
-    obj = problem.objective
-    obj_name = getattr(obj, "name", None)
-
-    def quantity(values: list[ca.MX], X: ca.MX, name: str) -> ca.MX:
+    # the Quantities protocol
+    def final(self, name: str) -> Any:
+        model = self.model
         if name in model.state_names:
-            return X[model.index(name), :]
-        return values[out_names.index(name)]
+            return self.X[:, -1][model.index(name), :]
+        if name in model.input_names:
+            return self.U[model.input_index(name), -1]
+        return self.end_outputs()[model.output_names.index(name)]
 
-    if isinstance(obj, MinimizeFinalTime):
-        objective_scale = time_scale
-        J = T / objective_scale
-    elif isinstance(obj, MaximizeFinalOutput):
-        objective_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj.name, "-"), 1.0)
-        final = quantity(end_outputs, x_end, obj.name)
-        J = -(final - obj.time_weight * T) / objective_scale
-    else:
-        assert isinstance(obj, MaximizeIntegral) and obj_name is not None
-        objective_scale = OUTPUT_SCALE.get(OUTPUT_UNITS.get(obj_name, "-"), 1.0) * time_scale
-        qcols = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
-        qks = np.repeat(np.arange(N), m + 1)
-        qvals = evaluate(fo, qcols, qks) if obj_name not in model.state_names else []
-        L = quantity(qvals, Xall[:, qcols.tolist()], obj_name)
-        weights = ca.repmat(ca.DM(sch.quadrature).T, 1, N) * steps[:, qks.tolist()]
-        J = -ca.sum2(L * weights) / objective_scale
+    def along(self, name: str) -> Any:
+        model = self.model
+        if name in model.state_names:
+            return self.X[:, self.qcols.tolist()][model.index(name), :]
+        if name in model.input_names:
+            return self.U[model.input_index(name), self.qks.tolist()]
+        if self._q_outputs is None:
+            self._q_outputs = self.evaluate(self.fo, self.qcols, self.qks)
+        return self._q_outputs[model.output_names.index(name)]
 
+    def weights(self) -> Any:
+        return ca.repmat(ca.DM(self.scheme.quadrature).T, 1, self.N) * self.steps[:, self.qks.tolist()]
+
+    def times(self) -> Any:
+        starts = ca.horzcat(ca.MX(1, 1), ca.cumsum(self.steps, 1)[:, :-1])
+        tau = ca.DM(np.tile(self.scheme.tau, self.N)).T
+        return starts[:, self.qks.tolist()] + self.steps[:, self.qks.tolist()] * tau
+
+    def scale(self, name: str) -> float:
+        return self.model.scale(name)
+
+
+def _defects(pts: _Points) -> ca.MX:
+    """Collocation defects ``(X·A − (F·B) ∘ h) / scale``, one column per defect, interval by interval."""
+    cols, ks, A, B, def_k = pts.scheme.defect_matrices(pts.N)
+    F = pts.evaluate(pts.f, cols, ks)[0]
+    ns = pts.model.n_states
+    H = ca.repmat(pts.steps[:, def_k.tolist()], ns, 1)
+    S = ca.repmat(ca.DM(pts.model.state_scale), 1, int(def_k.size))
+    return ca.vec((ca.mtimes(pts.X, _sparse(A)) - ca.mtimes(F, _sparse(B)) * H) / S)
+
+
+def _path_constraints(pts: _Points) -> tuple[ca.MX, np.ndarray, np.ndarray]:
+    """The problem's bounds on outputs at every point (interval ``k``'s inputs at its points; the start with
+    ``u_0``), scaled by the outputs' magnitudes."""
+    model, problem = pts.model, pts.problem
+    names = [k for k in problem.bounds if k in model.output_names]
+    if not names:
+        return EMPTY, np.zeros(0), np.zeros(0)
+    m = pts.scheme.m
+    pks = np.concatenate([[0], np.repeat(np.arange(pts.N), m)])
+    outs = pts.evaluate(pts.fo, np.arange(pts.n_points), pks)
+    parts, lo_all, hi_all = [], [], []
+    for name in names:
+        oscale = model.scale(name)
+        parts.append(outs[model.output_names.index(name)].T / oscale)
+        lo, hi = problem.bounds[name]
+        lo_all.append(np.full(pts.n_points, -np.inf if lo is None else lo / oscale))
+        hi_all.append(np.full(pts.n_points, np.inf if hi is None else hi / oscale))
+    return ca.vertcat(*parts), np.concatenate(lo_all), np.concatenate(hi_all)
+
+
+def _terminal_constraints(pts: _Points) -> tuple[ca.MX, np.ndarray]:
+    """Terminal conditions on outputs (those on states are variable bounds), scaled."""
+    model, problem = pts.model, pts.problem
+    parts, values = [], []
+    for name, value in problem.terminal.items():
+        if name in model.output_names:
+            oscale = model.scale(name)
+            parts.append(pts.final(name) / oscale)
+            values.append(value / oscale)
+    return (ca.vertcat(*parts) if parts else EMPTY), np.array(values)
+
+
+def _objective(pts: _Points, options: CollocationOptions) -> tuple[ca.MX, ca.MX]:
+    """The NLP's objective (the problem's cost plus the control regularisation) and the physical objective."""
+    objective = pts.problem.objective
+    J = objective.cost(pts)
     if options.control_regularization > 0:
-        dn = U[:, 1:] - U[:, :-1]
+        dn = pts.U[:, 1:] - pts.U[:, :-1]
         J = J + options.control_regularization * ca.sumsqr(dn)
+    return J, objective.value(pts)
+
+
+def transcribe(problem: OcpProblem, options: CollocationOptions, layout: MeshLayout | None = None) -> Transcription:
+    """Build the NLP ``min f(w) s.t. lbg ≤ g(w) ≤ ubg, lbx ≤ w ≤ ubx`` of ``problem`` on ``layout`` (default: the
+    options' mesh kind without a trajectory)."""
+    scheme, N = options.scheme, options.n_intervals
+    layout = layout or MeshLayout(tuple(options.mesh.fractions(N)))
+    if layout.n_intervals != N:
+        raise ValueError(f"the mesh layout has {layout.n_intervals} intervals, the options {N}")
+    frac = layout.array()
+    lay = _variable_layout(problem.model, scheme.m, N, problem.free_time)
+    w = ca.MX.sym("w", lay.n_w)
+    input_scale = (1.0 / (N * frac)) ** layout.input_scaling
+    lbx, ubx = _variable_bounds(problem, lay, scheme.m, input_scale)
+    steps, g_link, time_scale = _time(problem, w, lay, frac, lbx, ubx)
+    pts = _Points(problem, scheme, w, lay, steps, input_scale)
+    g_dyn = _defects(pts)
+    g_path, path_lo, path_hi = _path_constraints(pts)
+    g_term, term = _terminal_constraints(pts)
+    J, value = _objective(pts, options)
 
     g = ca.vertcat(g_dyn, g_link, g_path, g_term)
     n_dyn = int(g_dyn.numel()) + int(g_link.numel())
     n_path = int(g_path.numel())
-    lbg = np.concatenate([np.zeros(n_dyn), *path_lo, np.array(term_lo)])
-    ubg = np.concatenate([np.zeros(n_dyn), *path_hi, np.array(term_hi)])
     blocks = {
         "dynamics": slice(0, n_dyn),
         "path": slice(n_dyn, n_dyn + n_path),
@@ -373,18 +384,17 @@ def transcribe(problem: OcpProblem, options: CollocationOptions) -> Transcriptio
     return Transcription(
         problem=problem,
         options=options,
-        scheme=sch,
+        layout=layout,
         nlp={"x": w, "f": J, "g": g},
         lbx=lbx,
         ubx=ubx,
-        lbg=lbg,
-        ubg=ubg,
-        state_index=state_index,
-        control_index=control_index,
+        lbg=np.concatenate([np.zeros(n_dyn), path_lo, term]),
+        ubg=np.concatenate([np.zeros(n_dyn), path_hi, term]),
+        state_index=lay.state_index,
+        control_index=lay.control_index,
         input_scale=input_scale,
-        step_index=step_index,
-        state_scale=scale,
+        step_index=lay.step_index,
         time_scale=time_scale,
         g_blocks=blocks,
-        objective_scale=objective_scale,
+        objective_value=ca.Function("objective", [w], [value]),
     )

@@ -44,10 +44,8 @@ class MultiStartResult:
         }
 
 
-def solve_multistart(
-    problem: OcpProblem, options: CollocationOptions | None, guesses: list[Any], maximize: bool
-) -> MultiStartResult:
-    """Solve from each guess; keep the best converged optimum (largest if ``maximize``).
+def solve_multistart(problem: OcpProblem, options: CollocationOptions | None, guesses: list[Any]) -> MultiStartResult:
+    """Solve from each guess; keep the best converged optimum (in the objective's sense).
 
     Raises the last :class:`SolveFailed` if no attempt converges.
     """
@@ -63,7 +61,7 @@ def solve_multistart(
             last_error = exc
             continue
         attempts.append(Attempt(sol.guess, sol.status, sol.iterations, sol.objective, sol.wall_time_s))
-        better = best is None or (sol.objective > best.objective if maximize else sol.objective < best.objective)
+        better = best is None or problem.objective.better(sol.objective, best.objective)
         if better:
             best = sol
     if best is None:

@@ -1,9 +1,9 @@
 """Declaring an optimal control problem, apart from the method that solves it (no numerics here).
 
-An :class:`OcpProblem` names a model, its parameters, the initial state, an objective, the final time (fixed or
-:class:`FreeTime`), terminal conditions and path bounds by state or output name. The OCP layer always adds the
-neural-input bounds ``0 ≤ n(t) ≤ 1`` and the no-hyperextension constraint ``φ(t) ≥ 0``; a problem cannot switch
-them off.
+An :class:`OcpProblem` names a model, its parameters, the initial state, an objective (:mod:`ocp.objectives`), the
+final time (fixed or :class:`FreeTime`), terminal conditions and path bounds by state, input or output name. The
+model's own bounds always hold on top of them (the inputs in ``[0, 1]``, the knee's no-hyperextension ``φ(t) ≥ 0``);
+a problem can narrow them but not switch them off.
 """
 
 from __future__ import annotations
@@ -14,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from dynamics import OUTPUT_UNITS, KneeModel, KneeParameters, Smoothing
+from dynamics import Model, Smoothing
+
+from .objectives import Objective, objective_from_json
 
 
 @dataclass(frozen=True)
@@ -34,54 +36,18 @@ class FreeTime:
             raise ValueError(f"FreeTime.guess must lie in [{self.lower:g}, {self.upper:g}] s, got {self.guess:g}")
 
 
-@dataclass(frozen=True)
-class MinimizeFinalTime:
-    """Minimise the final time ``T``."""
-
-    def describe(self) -> str:
-        return "minimise T"
-
-
-@dataclass(frozen=True)
-class MaximizeFinalOutput:
-    """Maximise a state or output at the final time, minus ``time_weight·T`` (ties broken toward early ``T``).
-
-    ``time_weight`` is in the output's unit per second.
-    """
-
-    name: str
-    time_weight: float = 0.0
-
-    def describe(self) -> str:
-        tie = f" - {self.time_weight:g}*T" if self.time_weight else ""
-        return f"maximise {self.name}(T){tie}"
-
-
-@dataclass(frozen=True)
-class MaximizeIntegral:
-    """Maximise ``∫₀ᵀ name dt`` (for example the tendon impulse ``∫Ft dt``)."""
-
-    name: str
-
-    def describe(self) -> str:
-        return f"maximise integral of {self.name} dt"
-
-
-Objective = MinimizeFinalTime | MaximizeFinalOutput | MaximizeIntegral
-
-
 @dataclass(frozen=True, eq=False)
 class OcpProblem:
     """One optimal control problem for one knee model.
 
-    ``terminal`` fixes states or outputs at ``T``; ``bounds`` limits states or outputs along the whole path,
+    ``terminal`` fixes states or outputs at ``T``; ``bounds`` limits states, inputs or outputs along the whole path,
     ``(lower, upper)`` with ``None`` for no limit. ``smoothing`` is the smoothed model form the optimiser uses
     (its replay always uses the exact model).
     """
 
     name: str
-    model: KneeModel
-    params: KneeParameters
+    model: Model
+    params: Any
     objective: Objective
     final_time: float | FreeTime
     x0: tuple[float, ...] | None = None
@@ -91,33 +57,43 @@ class OcpProblem:
     description: str = ""
 
     def __post_init__(self) -> None:
-        self.model.check_parameters(self.params)
-        known = set(self.model.state_names) | set(OUTPUT_UNITS)
-        for kind, names in (("terminal condition", self.terminal), ("bound", self.bounds)):
-            for name in names:
-                if name not in known:
-                    raise KeyError(f"{kind} on unknown quantity {name!r}; states: {', '.join(self.model.state_names)}")
+        model = self.model
+        model.check_parameters(self.params)
+        if not isinstance(self.objective, Objective):
+            raise TypeError(f"objective must be an ocp.objectives.Objective, got {self.objective!r}")
+        known = set(model.quantity_names)
+        listed = ", ".join(model.quantity_names)
+        named = [("terminal condition", n) for n in self.terminal] + [("bound", n) for n in self.bounds]
+        named += [("objective", n) for n in self.objective.quantities()]
+        for kind, name in named:
+            if name not in known:
+                raise KeyError(f"{kind} on unknown quantity {name!r}; the {model.name} model has: {listed}")
+        for name, value in self.terminal.items():
+            if name in model.input_names:
+                raise KeyError(f"terminal condition on the input {name!r}: fix states or outputs at T")
+            if not math.isfinite(value):
+                raise ValueError(f"terminal condition {name} must be finite, got {value!r}")
         for name, (lo, hi) in self.bounds.items():
             if lo is not None and hi is not None and lo > hi:
                 raise ValueError(f"bound on {name}: lower {lo:g} > upper {hi:g}")
-        obj_name = getattr(self.objective, "name", None)
-        if obj_name is not None and obj_name not in known:
-            raise KeyError(f"objective on unknown quantity {obj_name!r}")
         if isinstance(self.final_time, FreeTime):
             pass
         elif not (isinstance(self.final_time, int | float) and math.isfinite(self.final_time) and self.final_time > 0):
             raise ValueError(f"final_time must be a FreeTime or a duration > 0 s, got {self.final_time!r}")
-        if isinstance(self.objective, MinimizeFinalTime) and not isinstance(self.final_time, FreeTime):
-            raise ValueError("minimising the final time needs a FreeTime final_time")
+        if self.objective.requires_free_time and not isinstance(self.final_time, FreeTime):
+            raise ValueError(f"{self.objective.describe()} needs a FreeTime final_time")
         x0 = self.initial_state()
-        if x0.shape != (self.model.n_states,) or not np.all(np.isfinite(x0)):
-            raise ValueError(f"x0 must be {self.model.n_states} finite values ({', '.join(self.model.state_names)})")
-        if x0[self.model.index("phi")] < 0:
-            raise ValueError(f"x0: phi must be >= 0 rad (no hyperextension), got {x0[self.model.index('phi')]:g}")
-        if "a" in self.model.state_names and not 0.0 <= x0[self.model.index("a")] <= 1.0:
-            raise ValueError("x0: activation a must lie in [0, 1]")
-        if self.terminal.get("phi", 0.0) < 0:
-            raise ValueError(f"terminal phi = {self.terminal['phi']:g} rad is unreachable: phi >= 0 always holds")
+        if x0.shape != (model.n_states,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 must be {model.n_states} finite values ({', '.join(model.state_names)})")
+        for name, (lo, hi) in model.state_bounds(self.params).items():
+            v = x0[model.index(name)]
+            if not lo <= v <= hi:
+                raise ValueError(f"x0: {name} must lie in [{lo:g}, {hi:g}] {model.unit(name)}, got {v:g}")
+            if name in self.terminal and not lo <= self.terminal[name] <= hi:
+                raise ValueError(
+                    f"terminal {name} = {self.terminal[name]:g} {model.unit(name)} is unreachable: "
+                    f"{name} stays in [{lo:g}, {hi:g}]"
+                )
 
     def initial_state(self) -> np.ndarray:
         """``x0``, by default at rest hanging (``φ = π/2``)."""
@@ -139,8 +115,7 @@ class OcpProblem:
             "name": self.name,
             "model": self.model.name,
             "objective": self.objective.describe(),
-            "objective_type": type(self.objective).__name__,
-            "objective_args": {k: v for k, v in vars(self.objective).items()},
+            "objective_spec": self.objective.to_json(),
             "final_time": (
                 {"free": True, "lower": ft.lower, "upper": ft.upper, "guess": ft.guess}
                 if isinstance(ft, FreeTime)
@@ -152,3 +127,23 @@ class OcpProblem:
             "smoothing": vars(self.smoothing).copy(),
             "description": self.description,
         }
+
+    @staticmethod
+    def from_description(d: dict[str, Any], model: Model, params: Any) -> OcpProblem:
+        """The problem :meth:`describe` described (``objective_spec``), for ``model`` and ``params``."""
+        ft = d["final_time"]
+        final_time: float | FreeTime = (
+            FreeTime(ft["lower"], ft["upper"], ft["guess"]) if ft["free"] else float(ft["value"])
+        )
+        return OcpProblem(
+            name=d["name"],
+            model=model,
+            params=params,
+            objective=objective_from_json(d["objective_spec"]),
+            final_time=final_time,
+            x0=tuple(d["x0"]),
+            terminal={k: float(v) for k, v in d["terminal"].items()},
+            bounds={k: (v[0], v[1]) for k, v in d["bounds"].items()},
+            smoothing=Smoothing(**d["smoothing"]),
+            description=d.get("description", ""),
+        )

@@ -46,6 +46,17 @@ class ReplayReport:
         return float(self.replay_states[self.state_names.index("phi"), -1])
 
     def summary(self) -> dict[str, Any]:
+        """The replay's record, JSON-ready (the angle entries are the knee models')."""
+        common = {
+            "max_abs_error": self.max_abs_error,
+            "rms_error": self.rms_error,
+            "final_state_error": self.final_state_error,
+            "success": self.success,
+            "message": self.message,
+            "nfev": self.nfev,
+        }
+        if "phi" not in self.state_names:
+            return common
         return {
             "final_angle": self.final_angle,
             "final_angle_error": self.final_angle_error,
@@ -97,7 +108,8 @@ def replay(
     max_abs = {s: float(np.max(np.abs(err[i]))) for i, s in enumerate(names)}
     rms = {s: float(np.sqrt(np.mean(err[i] ** 2))) for i, s in enumerate(names)}
     final = {s: float(err[i, -1]) for i, s in enumerate(names)}
-    min_phi, t_min = traj.extremum("phi", "min")
+    limit = prob.model.limit_state
+    min_phi, t_min = traj.extremum(limit, "min") if limit is not None else (float("nan"), float("nan"))
     return ReplayReport(
         trajectory=traj,
         t=t,

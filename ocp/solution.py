@@ -1,11 +1,13 @@
 """The result of a successful solve: arrays by name, the solver's honest record, interpolation, and files.
 
 A :class:`Solution` is only ever built from an optimal IPOPT return; a failed solve raises
-:class:`SolveFailed` (with the last iterate attached for inspection) instead.
+:class:`SolveFailed` (with the last iterate attached for inspection) instead. Its ``stages`` list every IPOPT
+solve behind it (continuation, guard re-solves) as typed records.
 
-Files: ``save(path)`` writes one ``.npz`` archive holding the arrays and a JSON metadata record (problem,
-parameters, options, solver record, library versions), atomically. ``load(path)`` checks the format tag,
-names and shapes and raises :class:`SolutionFileError` on a corrupt or foreign file.
+Files: ``save(path)`` writes one ``.npz`` archive holding the arrays and a JSON metadata record (format
+:data:`FORMAT`: problem, parameters, options, mesh, solver record, library versions), atomically. ``load(path)``
+checks the format, names and shapes and raises :class:`SolutionFileError` on a corrupt or foreign file; files of
+the previous format (``kneeocp-solution/1``, one input ``n``) are read too.
 """
 
 from __future__ import annotations
@@ -20,22 +22,17 @@ import casadi as ca
 import numpy as np
 import scipy
 
-from dynamics import (
-    OUTPUT_UNITS,
-    KneeParameters,
-    PiecewiseConstant,
-    Smoothing,
-    get_model,
-    ode_function,
-    outputs_function,
-)
+from dynamics import Inputs, PiecewiseConstant, Smoothing, get_model, ode_function, outputs_function
 
 from .atomic import write_atomic
-from .collocation import lagrange_basis
+from .mesh import MeshLayout
 from .options import CollocationOptions
-from .problem import FreeTime, MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
+from .problem import OcpProblem
 
-FORMAT = "kneeocp-solution/1"
+FORMAT = "kneeocp-solution/2"
+"""The solution-file format this code writes."""
+FORMATS_READ = ("kneeocp-solution/1", FORMAT)
+"""The formats :meth:`Solution.load` reads (``/1``: single input ``n``, flat options)."""
 
 
 class SolveFailed(RuntimeError):
@@ -61,27 +58,46 @@ class SolutionFileError(ValueError):
     """A solution file that is corrupt, truncated or not a solution file."""
 
 
+@dataclass(frozen=True)
+class Stage:
+    """One IPOPT solve behind a solution: its ``role`` (``solve``; a continuation's ``coarse``, ``fine`` or
+    ``direct`` stage; a ``guard`` re-solve), mesh size, status, iterations, seconds, objective (``None`` when it
+    failed) and what it was started from."""
+
+    role: str
+    n_intervals: int
+    status: str
+    iterations: int
+    solve_seconds: float
+    objective: float | None
+    started_from: str
+    note: str = ""
+
+    def describe(self) -> dict[str, Any]:
+        return dict(vars(self))
+
+
 @dataclass(frozen=True, eq=False)
 class Solution:
     """An optimal solution of an :class:`~ocp.problem.OcpProblem`.
 
-    ``t_points``/``x_points`` hold every collocation point (``(n_states, N·m + 1)``), ``t``/``states`` the mesh
-    nodes, ``n`` the constant neural input of each interval. The solver record: ``status`` (IPOPT's
-    ``return_status``), ``success``, ``iterations``, ``objective`` (the optimised quantity in physical units:
-    ``T`` [s], a final value, or an integral), ``wall_time_s`` (the IPOPT call), ``build_time_s``
-    (transcription and solver set-up), ``max_constraint_violation`` (recomputed at the returned point, in the
-    scaled NLP units, bounds included), ``min_phi`` (over 20 points per interval of the interpolant).
-    ``multipliers`` are IPOPT's bound and constraint multipliers at the returned point (``lam_x``, ``lam_g``, in the
-    NLP's own variable and constraint order), kept only to warm-start the hyperextension guard's re-solve; they are
-    not written to solution files.
+    ``t_points``/``x_points`` hold every collocation point (``(n_states, N·m + 1)``), ``u`` the constant inputs of
+    each interval (``(n_inputs, N)``, in the model's input order; by name: ``inputs``), ``mesh`` the layout solved.
+    The solver record: ``status`` (IPOPT's ``return_status``), ``success``, ``iterations`` (all stages),
+    ``objective`` (the problem's objective in physical units: ``T`` [s], a final value, an integral),
+    ``wall_time_s`` (the IPOPT calls), ``build_time_s`` (transcription and solver set-up),
+    ``max_constraint_violation`` (recomputed at the returned point, in the scaled NLP units, bounds included),
+    ``min_phi`` (over 20 points per interval of the interpolant; NaN for a model without ``φ``), ``guess`` (what the
+    first stage started from) and ``stages``. ``multipliers`` are IPOPT's ``lam_x``/``lam_g`` at the returned
+    point, kept only to warm-start the hyperextension guard's re-solve; they are not written to files.
     """
 
     problem: OcpProblem
     options: CollocationOptions
-    tau: np.ndarray
+    mesh: MeshLayout
     t_points: np.ndarray
     x_points: np.ndarray
-    n: np.ndarray
+    u: np.ndarray
     t_final: float
     status: str
     success: bool
@@ -90,8 +106,11 @@ class Solution:
     wall_time_s: float
     build_time_s: float
     max_constraint_violation: float
-    min_phi: float = field(default=float("nan"))
+    min_phi: float = float("nan")
     guess: str = ""
+    stages: tuple[Stage, ...] = ()
+    notes: tuple[str, ...] = ()
+    """What went wrong but did not fail the solve (the guard could not keep the replay short of extension)."""
     ipopt_objective: float = float("nan")
     phi_backoff: float = 0.0
     guard_time_s: float = 0.0
@@ -104,12 +123,16 @@ class Solution:
         return self.problem.model
 
     @property
+    def tau(self) -> np.ndarray:
+        return self.options.scheme.tau
+
+    @property
     def m(self) -> int:
-        return self.tau.size - 1
+        return self.options.scheme.m
 
     @property
     def n_intervals(self) -> int:
-        return self.n.size
+        return self.u.shape[1]
 
     @property
     def t(self) -> np.ndarray:
@@ -121,36 +144,40 @@ class Solution:
         """States at the mesh nodes, by name."""
         return {s: self.x_points[i, :: self.m] for i, s in enumerate(self.model.state_names)}
 
-    def control_function(self) -> PiecewiseConstant:
-        """``n(t)`` exactly as the transcription assumed: constant on each mesh interval."""
-        return PiecewiseConstant(self.t, self.n)
+    @property
+    def inputs(self) -> dict[str, np.ndarray]:
+        """Each input's value on each mesh interval, by name."""
+        return {name: self.u[i] for i, name in enumerate(self.model.input_names)}
+
+    def control_function(self) -> Inputs:
+        """The inputs exactly as the transcription assumed: constant on each mesh interval."""
+        return Inputs(self.model.input_names, {n: PiecewiseConstant(self.t, v) for n, v in self.inputs.items()})
+
+    def _interval(self, tt: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.t, tt, side="right") - 1, 0, self.n_intervals - 1)
 
     def control(self, t: float | np.ndarray) -> np.ndarray:
+        """The inputs at times ``t``: ``(n_inputs,)`` for a scalar time, else ``(n_inputs, len(t))``."""
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        k = np.clip(np.searchsorted(self.t, tt, side="right") - 1, 0, self.n_intervals - 1)
-        return self.n[k] if np.ndim(t) else self.n[k][0]
+        values = self.u[:, self._interval(tt)]
+        return values[:, 0] if np.ndim(t) == 0 else values
 
     def evaluate(self, t: float | np.ndarray) -> np.ndarray:
-        """States at any times from the collocation polynomial of each interval, ``(n_states, len(t))``."""
+        """States at any times from the scheme's interpolant of each interval, ``(n_states, len(t))``."""
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        N, m = self.n_intervals, self.m
+        m = self.m
         nodes = self.t
-        k = np.clip(np.searchsorted(nodes, tt, side="right") - 1, 0, N - 1)
+        k = self._interval(tt)
         hk = nodes[k + 1] - nodes[k]
         s = np.clip((tt - nodes[k]) / hk, 0.0, 1.0)
-        if self.options.scheme == "hermite-simpson":
-            f = ode_function(self.model, self.problem.smoothing)
-            pv = self.problem.params.vector()
-            x0, x1 = self.x_points[:, k * m], self.x_points[:, k * m + 2]
-            f0 = np.asarray(f(x0, self.n[k].reshape(1, -1), pv)) * hk
-            f1 = np.asarray(f(x1, self.n[k].reshape(1, -1), pv)) * hk
-            h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-            h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-            out = h00 * x0 + h10 * f0 + h01 * x1 + h11 * f1
-        else:
-            weights = np.stack([b(s) for b in lagrange_basis(self.tau)], axis=1)  # (len(t), m + 1)
-            points = self.x_points[:, k[:, None] * m + np.arange(m + 1)]  # (n_states, len(t), m + 1)
-            out = np.einsum("nij,ij->ni", points, weights)
+        points = self.x_points[:, k[:, None] * m + np.arange(m + 1)]  # (n_states, len(t), m + 1)
+        f = ode_function(self.model, self.problem.smoothing)
+        pv = self.problem.params.vector()
+
+        def slope(x: np.ndarray) -> np.ndarray:
+            return np.asarray(f(x, self.u[:, k], pv))
+
+        out = self.options.scheme.interpolate(points, s, hk, slope)
         return out[:, 0] if np.ndim(t) == 0 else out
 
     def dense_times(self, per_interval: int = 20) -> np.ndarray:
@@ -165,22 +192,24 @@ class Solution:
         s = self.problem.smoothing if smoothing == "problem" else smoothing
         x = self.evaluate(t)
         fo = outputs_function(self.model, s).map(t.size)
-        vals = fo(
-            x, self.control(t).reshape(1, -1), np.repeat(np.array(self.problem.params.vector())[:, None], t.size, 1)
-        )
-        return {name: np.asarray(v).ravel() for name, v in zip(OUTPUT_UNITS, vals, strict=True)}
+        vals = fo(x, self.control(t), np.repeat(np.array(self.problem.params.vector())[:, None], t.size, 1))
+        vals = vals if isinstance(vals, tuple | list) else [vals]
+        return {name: np.asarray(v).ravel() for name, v in zip(self.model.output_names, vals, strict=True)}
 
     def output(self, name: str, t: np.ndarray | None = None) -> np.ndarray:
-        """A state or output at times ``t`` (default: the mesh nodes)."""
+        """A state, input or output at times ``t`` (default: the mesh nodes)."""
         tt = self.t if t is None else np.asarray(t, dtype=float)
-        if name in self.model.state_names:
-            return self.evaluate(tt)[self.model.index(name)]
-        if name == "n":
-            return self.control(tt)
-        return self.outputs_at(tt)[name]
+        model = self.model
+        if name in model.state_names:
+            return self.evaluate(tt)[model.index(name)]
+        if name in model.input_names:
+            return self.control(tt)[model.input_index(name)]
+        if name in model.output_names:
+            return self.outputs_at(tt)[name]
+        raise KeyError(f"the {model.name} model has no quantity {name!r}; it has: {', '.join(model.quantity_names)}")
 
     def peak(self, name: str = "Ft") -> tuple[float, float]:
-        """``(largest value, time)`` of a state or output on the dense grid."""
+        """``(largest value, time)`` of a state, input or output on the dense grid."""
         tt = self.dense_times()
         v = self.output(name, tt)
         i = int(np.argmax(v))
@@ -202,6 +231,8 @@ class Solution:
             "guess": self.guess,
             "phi_backoff": self.phi_backoff,
             "guard_seconds": self.guard_time_s,
+            "stages": [st.describe() for st in self.stages],
+            "notes": list(self.notes),
         }
 
     # --- files ----------------------------------------------------------------------------------------
@@ -210,8 +241,11 @@ class Solution:
         meta = {
             "format": FORMAT,
             "problem": self.problem.describe(),
+            "state_names": list(self.model.state_names),
+            "input_names": list(self.model.input_names),
             "params": self.problem.params.as_dict(),
             "options": self.options.describe(),
+            "mesh": self.mesh.describe(),
             "solver": self.record(),
             "versions": {
                 "python": platform.python_version(),
@@ -224,7 +258,7 @@ class Solution:
             "tau": self.tau,
             "t_points": self.t_points,
             "x_points": self.x_points,
-            "n": self.n,
+            "u": self.u,
             "meta": np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8),
         }
 
@@ -245,71 +279,104 @@ class Solution:
             raise
         except Exception as exc:  # zip/npz errors come in many types
             raise SolutionFileError(f"{path}: not a readable solution file ({exc})") from None
-        required = {"tau", "t_points", "x_points", "n", "meta"}
-        if not required <= set(arrays):
-            raise SolutionFileError(f"{path}: not a kneeocp solution file (missing {sorted(required - set(arrays))})")
+        if "meta" not in arrays:
+            raise SolutionFileError(f"{path}: not a kneeocp solution file (no metadata)")
         try:
             meta = json.loads(arrays["meta"].tobytes().decode("utf-8"))
         except Exception as exc:
             raise SolutionFileError(f"{path}: corrupt metadata ({exc})") from None
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            raise SolutionFileError(f"{path}: not a kneeocp solution file (format {meta.get('format')!r})")
+        fmt = meta.get("format") if isinstance(meta, dict) else None
+        if fmt not in FORMATS_READ:
+            raise SolutionFileError(
+                f"{path}: not a kneeocp solution file this version reads (format {fmt!r}; reads {', '.join(FORMATS_READ)})"
+            )
+        if fmt == "kneeocp-solution/1":
+            meta, arrays = _upgrade_format_1(meta, arrays)
+        required = {"tau", "t_points", "x_points", "u"}
+        if not required <= set(arrays):
+            raise SolutionFileError(f"{path}: not a kneeocp solution file (missing {sorted(required - set(arrays))})")
         try:
             return _from_meta(meta, arrays)
         except (KeyError, TypeError, ValueError) as exc:
             raise SolutionFileError(f"{path}: inconsistent solution file ({exc})") from None
 
 
+def _upgrade_format_1(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A format-1 record (one input ``n``, flat options, objective by class name) in today's shapes."""
+    from .mesh import GradedMesh, UniformMesh
+    from .objectives import Lagrange, MaximizeFinalOutput, MinimizeFinalTime
+    from .options import IpoptSettings
+    from .schemes import scheme_from_name
+
+    meta = dict(meta)
+    pd = dict(meta["problem"])
+    kind, args = pd.pop("objective_type"), pd.pop("objective_args")
+    objectives = {
+        "MinimizeFinalTime": lambda: MinimizeFinalTime(),
+        "MaximizeFinalOutput": lambda: MaximizeFinalOutput(**args),
+        "MaximizeIntegral": lambda: Lagrange(args["name"], power=1, maximize_value=True),
+    }
+    if kind not in objectives:
+        raise SolutionFileError(f"format-1 file with an unknown objective {kind!r}")
+    pd["objective_spec"] = objectives[kind]().to_json()
+    meta["problem"] = pd
+    od = meta["options"]
+    grading = float(od.get("mesh_grading", 1.0))
+    options = CollocationOptions(
+        n_intervals=int(od["n_intervals"]),
+        scheme=scheme_from_name(od["scheme"], od.get("degree")),
+        mesh=UniformMesh() if grading == 1.0 else GradedMesh(grading),
+        continuation=bool(od.get("continuation", True)),
+        guard_hyperextension=bool(od.get("guard_hyperextension", True)),
+        control_regularization=float(od.get("control_regularization", 1e-6)),
+        expand=bool(od.get("expand", True)),
+        ipopt=IpoptSettings(
+            **{k: od[k] for k in IpoptSettings.__dataclass_fields__ if k in od and k != "extra"},
+            extra=tuple(tuple(kv) for kv in od.get("ipopt_extra", [])),
+        ),
+    )
+    fractions = od.get("mesh") or list(options.mesh.fractions(options.n_intervals))
+    meta["options"] = options.describe()
+    meta["mesh"] = {"fractions": fractions, "input_scaling": float(od.get("input_scaling", 0.0))}
+    arrays = dict(arrays)
+    if "n" in arrays:
+        arrays["u"] = np.asarray(arrays.pop("n"), dtype=float).reshape(1, -1)
+    return meta, arrays
+
+
 def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Solution:
     pd = meta["problem"]
     model = get_model(pd["model"])
-    params = KneeParameters(**meta["params"])
-    ft = pd["final_time"]
-    final_time: float | FreeTime = FreeTime(ft["lower"], ft["upper"], ft["guess"]) if ft["free"] else float(ft["value"])
-    kind, args = pd["objective_type"], pd["objective_args"]
-    objective = {
-        "MinimizeFinalTime": MinimizeFinalTime,
-        "MaximizeFinalOutput": MaximizeFinalOutput,
-        "MaximizeIntegral": MaximizeIntegral,
-    }[kind](**args)
-    problem = OcpProblem(
-        name=pd["name"],
-        model=model,
-        params=params,
-        objective=objective,
-        final_time=final_time,
-        x0=tuple(pd["x0"]),
-        terminal={k: float(v) for k, v in pd["terminal"].items()},
-        bounds={k: (v[0], v[1]) for k, v in pd["bounds"].items()},
-        smoothing=Smoothing(**pd["smoothing"]),
-        description=pd.get("description", ""),
-    )
-    od = dict(meta["options"])
-    od["ipopt_extra"] = tuple(tuple(kv) for kv in od.get("ipopt_extra", []))
-    if od.get("mesh") is not None:
-        od["mesh"] = tuple(od["mesh"])
-    if od.get("shared_inputs") is not None:
-        od["shared_inputs"] = tuple(od["shared_inputs"])
-    options = CollocationOptions(**od)
-    tau, t_points, x_points, n = (np.asarray(arrays[k], dtype=float) for k in ("tau", "t_points", "x_points", "n"))
-    m, N = tau.size - 1, options.n_intervals
-    if n.shape != (N,) or t_points.shape != (N * m + 1,) or x_points.shape != (model.n_states, N * m + 1):
+    params = model.parameters_type(**meta["params"])
+    problem = OcpProblem.from_description(pd, model, params)
+    options = CollocationOptions.from_description(meta["options"])
+    mesh = MeshLayout(tuple(meta["mesh"]["fractions"]), float(meta["mesh"]["input_scaling"]))
+    tau, t_points, x_points, u = (np.asarray(arrays[k], dtype=float) for k in ("tau", "t_points", "x_points", "u"))
+    m, N, nu = options.scheme.m, options.n_intervals, model.n_inputs
+    if tau.shape != options.scheme.tau.shape or not np.allclose(tau, options.scheme.tau, rtol=0, atol=1e-12):
+        raise ValueError(f"the points tau do not match the {options.scheme} scheme")
+    if mesh.n_intervals != N:
+        raise ValueError(f"the mesh has {mesh.n_intervals} intervals, the options {N}")
+    if u.shape != (nu, N) or t_points.shape != (N * m + 1,) or x_points.shape != (model.n_states, N * m + 1):
         raise ValueError(
-            f"array shapes do not match {N} intervals of {m} points and {model.n_states} states: "
-            f"n {n.shape}, t_points {t_points.shape}, x_points {x_points.shape}"
+            f"array shapes do not match {N} intervals of {m} points, {model.n_states} states and {nu} inputs: "
+            f"u {u.shape}, t_points {t_points.shape}, x_points {x_points.shape}"
         )
-    if not (np.all(np.isfinite(x_points)) and np.all(np.isfinite(n)) and np.all(np.isfinite(t_points))):
+    if not (np.all(np.isfinite(x_points)) and np.all(np.isfinite(u)) and np.all(np.isfinite(t_points))):
         raise ValueError("non-finite values in the arrays")
-    if n.min() < 0 or n.max() > 1:
-        raise ValueError("neural input outside [0, 1]")
+    for i, name in enumerate(model.input_names):
+        lo, hi = model.input_bounds()[name]
+        if u[i].min() < lo or u[i].max() > hi:
+            raise ValueError(f"input {name} outside [{lo:g}, {hi:g}]")
     rec = meta["solver"]
+    stages = tuple(Stage(**st) for st in rec.get("stages", []))
     return Solution(
         problem=problem,
         options=options,
-        tau=tau,
+        mesh=mesh,
         t_points=t_points,
         x_points=x_points,
-        n=n,
+        u=u,
         t_final=float(rec["final_time"]),
         status=str(rec["status"]),
         success=bool(rec["success"]),
@@ -320,6 +387,8 @@ def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Solution:
         max_constraint_violation=float(rec["max_constraint_violation"]),
         min_phi=float(rec["min_angle"]),
         guess=str(rec.get("guess", "")),
+        stages=stages,
+        notes=tuple(str(n) for n in rec.get("notes", [])),
         ipopt_objective=float(rec.get("ipopt_objective", float("nan"))),
         phi_backoff=float(rec.get("phi_backoff", 0.0)),
         guard_time_s=float(rec.get("guard_seconds", 0.0)),

@@ -1,23 +1,27 @@
-"""One entry point: ``solve(problem, options) -> Solution``; a non-optimal IPOPT return raises ``SolveFailed``."""
+"""One entry point: ``solve(problem, options, guess) -> Solution``; a non-optimal IPOPT return raises ``SolveFailed``.
+
+:func:`solve` runs :func:`solve_by_continuation` (fine meshes from a coarse one) over :func:`solve_on_mesh` (one
+IPOPT solve on one mesh), then the hyperextension guard (:mod:`ocp.backoff`) with :func:`warm_resolve`. Each
+IPOPT solve becomes a :class:`~ocp.solution.Stage` of the returned solution.
+"""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from dynamics import Control, SimulationFailed, simulate
-
 from .backoff import guard_hyperextension
-from .collocation import Transcription, transcribe
-from .guess import Guess, GuessRun, guess_run, linear_guess, simulation_guess, warm_start_guess
-from .mesh import adapted_mesh, shared_inputs
+from .collocation import transcribe
+from .guess import GuessSpec, WarmStart, as_guess
+from .mesh import MeshLayout, adapted_mesh
 from .options import CollocationOptions
-from .problem import MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
-from .solution import Solution, SolveFailed
+from .problem import OcpProblem
+from .solution import Solution, SolveFailed, Stage
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
@@ -33,70 +37,13 @@ HINTS = {
 }
 
 
+
 def _violation(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     if values.size == 0:
         return 0.0
     over = np.maximum(values - hi, 0.0)
     under = np.maximum(lo - values, 0.0)
     return float(np.max(np.maximum(over, under)))
-
-
-def _physical_objective(trans: Transcription, f: float) -> float:
-    obj = trans.problem.objective
-    if isinstance(obj, MinimizeFinalTime):
-        return f * trans.objective_scale
-    if isinstance(obj, MaximizeFinalOutput | MaximizeIntegral):
-        return -f * trans.objective_scale
-    raise TypeError(type(obj))
-
-
-def initial_guess(trans: Transcription, guess: Any, run: GuessRun | None = None) -> Guess:
-    if guess is None or guess == "simulation":
-        return simulation_guess(trans, run=run)
-    if guess == "linear":
-        return linear_guess(trans)
-    if isinstance(guess, Solution):
-        return warm_start_guess(trans, guess)
-    if isinstance(guess, Guess):
-        return guess
-    if isinstance(guess, Control):
-        return simulation_guess(trans, guess, run=run)
-    raise ValueError(f"guess must be 'simulation', 'linear', a Solution or a Guess, got {guess!r}")
-
-
-def _simulated(guess: Any) -> bool:
-    """Whether ``guess`` is made by forward simulation (the default burst or a given neural input)."""
-    return guess is None or isinstance(guess, Control) or (isinstance(guess, str) and guess == "simulation")
-
-
-def mesh_for(
-    problem: OcpProblem, options: CollocationOptions, guess: Any
-) -> tuple[CollocationOptions, GuessRun | None]:
-    """The options with an adapted mesh (see ``CollocationOptions.adapt_mesh``) and the guess' simulation.
-
-    The trajectory is the guess' forward simulation, or for a warm start the previous solution's control
-    simulated on the smoothed model; a ``"linear"`` or explicit :class:`Guess` keeps the mesh as it is.
-    """
-    if not options.adapt_mesh or options.mesh is not None or options.mesh_grading != 1.0:
-        return options, None
-    run = None
-    if _simulated(guess):
-        run = guess_run(problem, None if guess is None or guess == "simulation" else guess)
-        traj, control, T = run.trajectory, run.control, run.T
-    elif isinstance(guess, Solution):
-        control, T = guess.control_function(), guess.t_final
-        try:
-            x0 = problem.initial_state()
-            traj = simulate(problem.model, problem.params, control, T, x0, smoothing=problem.smoothing)
-        except SimulationFailed:
-            return options, None
-    else:
-        return options, None
-    fr = adapted_mesh(problem, traj, control, T, options.n_intervals)
-    shared = None
-    if options.min_input_interval > 0:
-        shared = shared_inputs(np.asarray(fr), control, T, options.min_input_interval / options.n_intervals)
-    return replace(options, mesh=fr, shared_inputs=shared), run
 
 
 WARM_IPOPT = (("mu_init", 1e-5), ("bound_push", 1e-5), ("bound_frac", 1e-5), ("bound_mult_init_method", "mu-based"))
@@ -107,37 +54,28 @@ each bound multiplier at ``mu_init/slack`` (under ``mu_strategy = adaptive``, ``
 
 
 WARM_INPUT_SCALING = 1.0
-"""``CollocationOptions.input_scaling`` of the continuation's fine stage (kept in its solution's options, so the
-guard re-solves it with the same variables): scaled by ``T/(N·h_k)``, the inputs of the shortest intervals move as
+"""``MeshLayout.input_scaling`` of the continuation's fine stage (kept in its solution's mesh, so the guard
+re-solves it with the same variables): scaled by ``T/(N·h_k)``, the inputs of the shortest intervals move as
 far per L-BFGS step as the others instead of creeping. Cold solves keep unscaled inputs (see
 docs/decisions.md#fine-stage-input-scaling)."""
 
 
-def solve(
-    problem: OcpProblem,
-    options: CollocationOptions | None = None,
-    guess: Any = None,
-) -> Solution:
+def solve(problem: OcpProblem, options: CollocationOptions | None = None, guess: Any = None) -> Solution:
     """Transcribe ``problem`` by direct collocation and solve it with IPOPT.
 
-    ``guess``: ``None``/``"simulation"`` (default, a forward simulation), a neural input to simulate
-    (a :class:`dynamics.Control`), ``"linear"``, or a previous :class:`Solution` (warm start). Raises
-    :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does not return an optimal point; the last
-    iterate is attached as ``error.iterate``.
+    ``guess``: a :class:`~ocp.guess.GuessSpec` or a shorthand of :func:`~ocp.guess.as_guess` (default: a forward
+    simulation). Raises :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does not return an optimal
+    point; the last iterate is attached as ``error.iterate``.
 
-    Unless ``options.guard_hyperextension`` is off, the control is then replayed on the exact model and, if that
-    replay goes past full extension, re-solved with ``φ ≥ 0`` backed off (:mod:`ocp.backoff`).
-
-    Fine meshes are solved by continuation (``CollocationOptions.continuation``): a coarse solve, then the
-    fine one warm-started from it. If the coarse stage fails, the fine mesh is solved directly from the guess; if
-    the fine stage fails or ends more than 0.5 % worse than the coarse one (a warm start that wandered off, seen
-    on the complete model), the fine mesh is also solved directly and the better optimum kept. The reported
-    iterations and IPOPT seconds are those of every stage run, failed ones included.
+    Fine meshes are solved by continuation (:func:`solve_by_continuation`). Unless ``options.guard_hyperextension``
+    is off, the control is then replayed on the exact model and, if that replay goes past full extension,
+    re-solved with ``φ ≥ 0`` backed off (:mod:`ocp.backoff`). The reported iterations and IPOPT seconds are those
+    of every stage run, failed ones included.
     """
     options = options or CollocationOptions()
-    solution = _solve_continued(problem, options, guess)
+    solution = solve_by_continuation(problem, options, as_guess(guess))
     if options.guard_hyperextension:
-        solution = guard_hyperextension(solution, _warm_resolve)
+        solution = guard_hyperextension(solution, warm_resolve)
     return solution
 
 
@@ -160,99 +98,100 @@ rebuild them; a solution read from a file has none and gets :data:`WARM_IPOPT` (
 docs/decisions.md#guard-primal-dual)."""
 
 
-def _warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
+def warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
     """``problem`` on ``previous``' mesh and input variables, warm-started from it (the guard's re-solve): primal-dual
     with :data:`WARM_DUAL_IPOPT` when ``previous`` carries its multipliers, primal only with :data:`WARM_IPOPT`."""
     warm = WARM_IPOPT if previous.multipliers is None else WARM_DUAL_IPOPT
+    ipopt = previous.options.ipopt
     options = replace(
         previous.options,
         continuation=False,
-        adapt_mesh=False,
-        acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, previous.options.acceptable_iter),
-        ipopt_extra=warm + tuple(previous.options.ipopt_extra),
+        ipopt=replace(
+            ipopt, acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, ipopt.acceptable_iter), extra=warm + ipopt.extra
+        ),
     )
-    return _solve_once(problem, options, previous, previous.multipliers)
+    return solve_on_mesh(problem, options, WarmStart(previous), previous.mesh, previous.multipliers, role="guard")
 
 
-def _solve_continued(problem: OcpProblem, options: CollocationOptions, guess: Any) -> Solution:
-    """The solve without the guard: by continuation on fine meshes, directly otherwise."""
-    coarse_n = options.coarse_intervals()
-    if coarse_n is None or not _simulated(guess):
-        return _solve_once(problem, options, guess)
-    started = time.perf_counter()
-    direct_options = replace(options, continuation=False)
-    failed: list[SolveFailed] = []  # stages that did not converge: their iterations and seconds count too
-
-    def finish(best: Solution, stages: list[Solution], note: str) -> Solution:
-        total = time.perf_counter() - started
-        solve_s = sum(st.wall_time_s for st in stages) + sum(e.wall_time_s for e in failed)
-        iterations = sum(st.iterations for st in stages) + sum(e.iterations for e in failed)
-        return replace(
-            best,
-            # the caller's options, on the mesh solved
-            options=replace(
-                options,
-                mesh=best.options.mesh,
-                shared_inputs=best.options.shared_inputs,
-                input_scaling=best.options.input_scaling,
-            ),
-            iterations=iterations,
-            wall_time_s=solve_s,
-            build_time_s=total - solve_s,
-            guess=note,
-        )
-
-    try:
-        coarse = _solve_once(problem, replace(direct_options, n_intervals=coarse_n, mesh=None), guess)
-    except SolveFailed as exc:
-        failed.append(exc)
-        direct = _solve_once(problem, direct_options, guess)
-        note = f"{direct.guess} (continuation's coarse stage N={coarse_n} failed: {exc.status}, {exc.iterations} it)"
-        return finish(direct, [direct], note)
-    fine_options = replace(
-        direct_options, input_scaling=WARM_INPUT_SCALING, ipopt_extra=WARM_IPOPT + tuple(options.ipopt_extra)
-    )
-    try:
-        fine = _solve_once(problem, fine_options, coarse)
-    except SolveFailed as exc:
-        failed.append(exc)
-        direct = _solve_once(problem, direct_options, guess)
-        note = f"{direct.guess} (continuation's warm-started stage failed: {exc.status}, {exc.iterations} it)"
-        return finish(direct, [coarse, direct], note)
-    stages = [coarse, fine]
-    note = (
-        f"continuation: N={coarse_n} from {coarse.guess} ({coarse.iterations} it, {coarse.wall_time_s:.2f} s), "
-        f"then N={options.n_intervals} ({fine.iterations} it, {fine.wall_time_s:.2f} s)"
-    )
-    best = fine
-    if _loss(fine, coarse) > CONTINUATION_TOLERANCE:
-        # the warm-started stage wandered off into a worse optimum than the coarse mesh's: solve directly too
-        try:
-            direct = _solve_once(problem, direct_options, guess)
-        except SolveFailed as exc:
-            failed.append(exc)
-            note += f"; {_loss(fine, coarse):.1%} worse than the coarse stage, the direct solve failed ({exc.status})"
-        else:
-            stages.append(direct)
-            note += (
-                f"; {_loss(fine, coarse):.1%} worse than the coarse stage, so also solved directly "
-                f"({direct.iterations} it, {direct.wall_time_s:.2f} s, objective {direct.objective:.6g}"
-            )
-            if _loss(direct, fine) < 0:
-                best = direct
-                note += ", kept)"
-            else:
-                note += ", not better)"
-    return finish(best, stages, note)
-
+SolveOnMesh = Callable[..., Solution]
+"""The signature of :func:`solve_on_mesh` (what :func:`solve_by_continuation` calls for each stage)."""
 
 CONTINUATION_TOLERANCE = 5e-3
 """Relative loss of the fine stage against the coarse one above which the fine mesh is also solved directly."""
 
 
+def solve_by_continuation(
+    problem: OcpProblem, options: CollocationOptions, guess: GuessSpec, solve_once: SolveOnMesh | None = None
+) -> Solution:
+    """The solve without the guard: by continuation on fine meshes (``CollocationOptions.continuation``), directly
+    otherwise. ``solve_once`` solves one stage (default :func:`solve_on_mesh`).
+
+    A coarse solve, then the fine one warm-started from it. If the coarse stage fails, the fine mesh is solved
+    directly from the guess; if the fine stage fails or ends more than :data:`CONTINUATION_TOLERANCE` worse than
+    the coarse one (a warm start that wandered off, seen on the complete model), the fine mesh is also solved
+    directly and the better optimum kept.
+    """
+    solve_once = solve_once or solve_on_mesh
+    coarse_n = options.coarse_intervals()
+    direct_options = replace(options, continuation=False)
+    if coarse_n is None or not guess.continues:
+        return solve_once(problem, direct_options, guess)
+    started = time.perf_counter()
+    stages: list[Stage] = []
+    wall = [0.0]
+
+    def attempt(role: str, opts: CollocationOptions, start: GuessSpec, **kw: Any) -> Solution | None:
+        try:
+            sol = solve_once(problem, opts, start, role=role, **kw)
+        except SolveFailed as exc:
+            stages.append(Stage(role, opts.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, ""))
+            wall[0] += exc.wall_time_s
+            if role == "direct":
+                raise  # nothing left to fall back on
+            return None
+        stages.extend(sol.stages)
+        wall[0] += sol.wall_time_s
+        return sol
+
+    def finish(best: Solution) -> Solution:
+        total = time.perf_counter() - started
+        return replace(
+            best,
+            options=options,
+            iterations=sum(st.iterations for st in stages),
+            wall_time_s=wall[0],
+            build_time_s=total - wall[0],
+            guess=stages[0].started_from or best.guess,
+            stages=tuple(stages),
+        )
+
+    coarse = attempt("coarse", replace(direct_options, n_intervals=coarse_n), guess)
+    if coarse is None:
+        return finish(_direct(attempt, direct_options, guess))
+    fine_options = replace(direct_options, ipopt=replace(options.ipopt, extra=WARM_IPOPT + options.ipopt.extra))
+    fine = attempt("fine", fine_options, WarmStart(coarse), input_scaling=WARM_INPUT_SCALING)
+    if fine is None:
+        return finish(_direct(attempt, direct_options, guess))
+    if _loss(fine, coarse) <= CONTINUATION_TOLERANCE:
+        return finish(fine)
+    # the warm-started stage wandered off into a worse optimum than the coarse mesh's: solve directly too
+    try:
+        direct = attempt("direct", direct_options, guess)
+    except SolveFailed:
+        return finish(fine)
+    return finish(direct if direct is not None and _loss(direct, fine) < 0 else fine)
+
+
+def _direct(attempt: Callable[..., Solution | None], options: CollocationOptions, guess: GuessSpec) -> Solution:
+    """The fine mesh solved directly from the guess after a failed stage (raises if that fails too)."""
+    sol = attempt("direct", options, guess)
+    assert sol is not None  # attempt raises for the direct role
+    return sol
+
+
 def _loss(solution: Solution, reference: Solution) -> float:
     """How much worse ``solution``'s objective is than ``reference``'s, relative (negative: better)."""
-    sign = 1.0 if isinstance(solution.problem.objective, MinimizeFinalTime) else -1.0
+    sign = -1.0 if solution.problem.objective.maximize else 1.0
     return sign * (solution.objective - reference.objective) / max(abs(reference.objective), 1e-12)
 
 
@@ -263,24 +202,40 @@ returned unchanged (kept as ``Solution.multipliers`` for the guard's primal-dual
 docs/decisions.md#no-nlp-grad)."""
 
 
-def _solve_once(
+def mesh_layout(
+    problem: OcpProblem, options: CollocationOptions, guess: GuessSpec, input_scaling: float = 0.0
+) -> tuple[MeshLayout, Any]:
+    """The mesh a solve uses and the guess' simulation behind it: adapted to the guess' trajectory when the mesh
+    kind adapts and the guess has one (:mod:`ocp.mesh`), else the kind's own fractions."""
+    run = guess.run(problem) if options.mesh.adapts else None
+    if run is None:
+        fractions = tuple(options.mesh.fractions(options.n_intervals))
+    else:
+        fractions = adapted_mesh(problem, run.trajectory, run.control, run.T, options.n_intervals)
+    return MeshLayout(fractions, input_scaling), run
+
+
+def solve_on_mesh(
     problem: OcpProblem,
     options: CollocationOptions,
-    guess: Any,
+    guess: GuessSpec,
+    layout: MeshLayout | None = None,
     multipliers: tuple[np.ndarray, np.ndarray] | None = None,
+    *,
+    input_scaling: float = 0.0,
+    role: str = "solve",
 ) -> Solution:
-    """One IPOPT solve on one mesh; ``multipliers`` (``lam_x``, ``lam_g`` of an NLP of the same layout) start its
-    duals, with ``options`` carrying :data:`WARM_DUAL_IPOPT`."""
+    """One IPOPT solve on one mesh (``layout``, or :func:`mesh_layout`'s); ``multipliers`` (``lam_x``, ``lam_g`` of
+    an NLP of the same layout) start its duals, with ``options`` carrying :data:`WARM_DUAL_IPOPT`."""
     started = time.perf_counter()
-    options, run = mesh_for(problem, options, guess)
-    trans = transcribe(problem, options)
-    g0 = initial_guess(trans, guess, run)
+    run = None
+    if layout is None:
+        layout, run = mesh_layout(problem, options, guess, input_scaling)
+    trans = transcribe(problem, options, layout)
+    g0 = guess.make(trans, run)
     w0 = trans.pack(g0.X, g0.U, g0.T)
     solver = ca.nlpsol(
-        "knee_ocp",
-        "ipopt",
-        trans.nlp,
-        {**NLPSOL_OPTIONS, "ipopt": options.ipopt_options(), "expand": options.expand},
+        "knee_ocp", "ipopt", trans.nlp, {**NLPSOL_OPTIONS, "ipopt": options.ipopt.options(), "expand": options.expand}
     )
     build = time.perf_counter() - started
     t0 = time.perf_counter()
@@ -310,28 +265,36 @@ def _solve_once(
             f"{iterations} iterations (constraint violation {violation:.2e}); {hint}",
             status,
             iterations,
-            {"X": X, "n": U, "T": T, "objective": f, "max_constraint_violation": violation},
+            {"X": X, "U": U, "T": T, "objective": f, "max_constraint_violation": violation},
             wall,
         )
+    objective = float(trans.objective_value(w))
+    lo, hi = (np.array(v)[:, None] for v in zip(*problem.model.input_bounds().values(), strict=True))
+    stage = Stage(role, options.n_intervals, status, iterations, wall, objective, g0.source)
     sol = Solution(
         problem=problem,
         options=options,
-        tau=trans.scheme.tau,
+        mesh=layout,
         t_points=trans.point_times(T),
         x_points=X,
-        n=np.clip(U, 0.0, 1.0),
+        u=np.clip(U, lo, hi),
         t_final=T,
         status=status,
         success=True,
         iterations=iterations,
-        objective=_physical_objective(trans, f),
+        objective=objective,
         wall_time_s=wall,
         build_time_s=build,
         max_constraint_violation=violation,
         guess=g0.source,
+        stages=(stage,),
         ipopt_objective=f,
         multipliers=(np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel()),
     )
-    phi = sol.output("phi", sol.dense_times())
-    object.__setattr__(sol, "min_phi", float(phi.min()))
-    return sol
+    return replace(sol, min_phi=_min_limit_state(sol))
+
+
+def _min_limit_state(sol: Solution) -> float:
+    """The smallest value of the model's ``limit_state`` (the knee's ``φ``) on the dense grid, NaN without one."""
+    name = sol.model.limit_state
+    return float("nan") if name is None else float(sol.output(name, sol.dense_times()).min())

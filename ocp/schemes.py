@@ -1,0 +1,237 @@
+"""Collocation schemes: the points of one mesh interval, its defects, quadrature, order and interpolant.
+
+Every scheme places its points in normalised interval time ``τ ∈ [0, 1]``; the first point is the interval's start
+(shared with the previous interval's end), the last its end. The transcription asks a scheme where to evaluate the
+dynamics and how defects combine states and derivatives (:meth:`Scheme.defect_matrices`); a solution asks it how to
+interpolate between the points (:meth:`Scheme.interpolate`). Add a scheme by subclassing :class:`Scheme` and
+registering it in :data:`SCHEMES`.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+
+Defects = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""``(cols, ks, A, B, def_k)``: the dynamics are evaluated at point ``cols[e]`` with interval ``ks[e]``'s input;
+defect ``d`` (of interval ``def_k[d]``) is ``Σ_c X[:, c]·A[c, d] − h·Σ_e F[:, e]·B[e, d]``."""
+
+
+def lagrange_basis(tau: np.ndarray) -> list[np.poly1d]:
+    """The Lagrange polynomials through the points ``tau``."""
+    basis = []
+    for r in range(tau.size):
+        poly = np.poly1d([1.0])
+        for s in range(tau.size):
+            if s != r:
+                poly *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
+        basis.append(poly)
+    return basis
+
+
+class Scheme(abc.ABC):
+    """One collocation scheme (a frozen dataclass in each subclass, so schemes compare and hash by value)."""
+
+    name: ClassVar[str]
+
+    @property
+    @abc.abstractmethod
+    def tau(self) -> np.ndarray:
+        """Points in [0, 1]; the first is the interval's start, the last its end."""
+
+    @property
+    @abc.abstractmethod
+    def quadrature(self) -> np.ndarray:
+        """Weights of ``∫₀¹ g dτ ≈ Σ w_j g(τ_j)`` over all points."""
+
+    @property
+    @abc.abstractmethod
+    def order(self) -> int:
+        """Declared order of accuracy of the state at the mesh nodes."""
+
+    @abc.abstractmethod
+    def defect_matrices(self, N: int) -> Defects:
+        """Where the dynamics are evaluated and how the defects of ``N`` intervals combine them (:data:`Defects`)."""
+
+    @property
+    def m(self) -> int:
+        """Number of new points per interval (all but the shared start)."""
+        return self.tau.size - 1
+
+    def interpolate(
+        self, points: np.ndarray, s: np.ndarray, h: np.ndarray, slope: Callable[[np.ndarray], np.ndarray]
+    ) -> np.ndarray:
+        """States at normalised times ``s`` inside their intervals, from each interval's ``points``
+        ``(n_states, K, m + 1)``; ``h`` the intervals' lengths, ``slope(x)`` the dynamics at states ``(n_states, K)``
+        with each interval's input (used by schemes whose interpolant needs derivatives). Default: the polynomial
+        through the points."""
+        weights = np.stack([b(s) for b in lagrange_basis(self.tau)], axis=1)  # (K, m + 1)
+        return np.einsum("nij,ij->ni", points, weights)
+
+    @classmethod
+    def create(cls, degree: int | None = None) -> Scheme:
+        """The scheme with the command line's ``--degree`` (only schemes of variable degree use it)."""
+        return cls()
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-ready description; :func:`scheme_from_description` reads it back."""
+        return {"name": self.name}
+
+    def __str__(self) -> str:
+        return self.name
+
+
+@dataclass(frozen=True)
+class LGR(Scheme):
+    """Legendre–Gauss–Radau of degree ``d``: points ``0, τ₁ … τ_d = 1``, collocation at ``τ₁ … τ_d`` (Radau IIA,
+    order ``2d − 1``)."""
+
+    degree: int = 3
+    name: ClassVar[str] = "lgr"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.degree, int) or isinstance(self.degree, bool) or not 1 <= self.degree <= 9:
+            raise ValueError(f"LGR degree must be an integer in [1, 9], got {self.degree!r}")
+
+    @classmethod
+    def create(cls, degree: int | None = None) -> Scheme:
+        return cls(3 if degree is None else degree)
+
+    @cached_property
+    def _tau(self) -> np.ndarray:
+        return np.array([0.0, *ca.collocation_points(self.degree, "radau")])
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self._tau
+
+    @cached_property
+    def _quadrature(self) -> np.ndarray:
+        return np.array([b.integ()(1.0) for b in lagrange_basis(self.tau)])
+
+    @property
+    def quadrature(self) -> np.ndarray:
+        return self._quadrature
+
+    @cached_property
+    def derivative(self) -> np.ndarray:
+        """``C[r, j] = dℓ_r/dτ(τ_j)`` for the Lagrange basis ``ℓ_r`` through the points."""
+        basis = lagrange_basis(self.tau)
+        return np.array([[basis[r].deriv()(self.tau[j]) for j in range(self.tau.size)] for r in range(self.tau.size)])
+
+    @property
+    def order(self) -> int:
+        return 2 * self.degree - 1
+
+    def defect_matrices(self, N: int) -> Defects:
+        m = self.m
+        cols = (np.arange(N)[:, None] * m + np.arange(1, m + 1)[None, :]).ravel()
+        ks = np.repeat(np.arange(N), m)
+        A = np.zeros((N * m + 1, N * m))
+        for k in range(N):
+            for j in range(1, m + 1):
+                A[k * m : k * m + m + 1, k * m + j - 1] = self.derivative[:, j]
+        return cols, ks, A, np.eye(N * m), ks.copy()
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "degree": self.degree}
+
+    def __str__(self) -> str:
+        return f"LGR-{self.degree}"
+
+
+def _all_points(N: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every point of every interval, each with its own interval's input (the schemes that evaluate at both ends)."""
+    cols = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]).ravel()
+    return cols, np.repeat(np.arange(N), m + 1)
+
+
+@dataclass(frozen=True)
+class HermiteSimpson(Scheme):
+    """Hermite–Simpson, separated form: points ``0, ½, 1``, the midpoint state a variable, order 4."""
+
+    name: ClassVar[str] = "hermite-simpson"
+
+    @property
+    def tau(self) -> np.ndarray:
+        return np.array([0.0, 0.5, 1.0])
+
+    @property
+    def quadrature(self) -> np.ndarray:
+        return np.array([1.0, 4.0, 1.0]) / 6.0
+
+    @property
+    def order(self) -> int:
+        return 4
+
+    def defect_matrices(self, N: int) -> Defects:
+        cols, ks = _all_points(N, 2)
+        A = np.zeros((2 * N + 1, 2 * N))
+        B = np.zeros((3 * N, 2 * N))
+        for k in range(N):
+            c0 = 2 * k
+            A[[c0, c0 + 1, c0 + 2], 2 * k] = [-0.5, 1.0, -0.5]  # x_m − (x0 + x1)/2 − h/8·(f0 − f1)
+            B[[3 * k, 3 * k + 2], 2 * k] = [1.0 / 8.0, -1.0 / 8.0]
+            A[[c0, c0 + 2], 2 * k + 1] = [-1.0, 1.0]  # x1 − x0 − h/6·(f0 + 4 f_m + f1)
+            B[[3 * k, 3 * k + 1, 3 * k + 2], 2 * k + 1] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0]
+        return cols, ks, A, B, np.repeat(np.arange(N), 2)
+
+    def interpolate(
+        self, points: np.ndarray, s: np.ndarray, h: np.ndarray, slope: Callable[[np.ndarray], np.ndarray]
+    ) -> np.ndarray:
+        """The cubic Hermite polynomial through the interval's end states with the dynamics' slopes there."""
+        x0, x1 = points[:, :, 0], points[:, :, 2]
+        f0, f1 = slope(x0) * h, slope(x1) * h
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return h00 * x0 + h10 * f0 + h01 * x1 + h11 * f1
+
+
+@dataclass(frozen=True)
+class Trapezoidal(Scheme):
+    """The trapezoidal rule: points ``0, 1``, order 2."""
+
+    name: ClassVar[str] = "trapezoidal"
+
+    @property
+    def tau(self) -> np.ndarray:
+        return np.array([0.0, 1.0])
+
+    @property
+    def quadrature(self) -> np.ndarray:
+        return np.array([0.5, 0.5])
+
+    @property
+    def order(self) -> int:
+        return 2
+
+    def defect_matrices(self, N: int) -> Defects:
+        cols, ks = _all_points(N, 1)
+        A = np.zeros((N + 1, N))
+        B = np.zeros((2 * N, N))
+        for k in range(N):
+            A[[k, k + 1], k] = [-1.0, 1.0]  # x1 − x0 − h/2·(f0 + f1)
+            B[[2 * k, 2 * k + 1], k] = [0.5, 0.5]
+        return cols, ks, A, B, np.arange(N)
+
+
+SCHEMES: dict[str, type[Scheme]] = {cls.name: cls for cls in (LGR, HermiteSimpson, Trapezoidal)}
+"""Every scheme by name (the command line's ``--scheme`` choices)."""
+
+
+def scheme_from_name(name: str, degree: int | None = None) -> Scheme:
+    """The scheme called ``name``; ``degree`` applies to LGR only (default 3). An unknown name is an error."""
+    if name not in SCHEMES:
+        raise ValueError(f"unknown collocation scheme {name!r}; choose one of: {', '.join(SCHEMES)}")
+    return SCHEMES[name].create(degree)
+
+
+def scheme_from_description(d: dict[str, Any]) -> Scheme:
+    """The scheme :meth:`Scheme.describe` described."""
+    return scheme_from_name(d["name"], d.get("degree"))
