@@ -28,12 +28,14 @@ def coarse_pair():
     return problem, unguarded, solve(problem, COARSE)
 
 
+@pytest.mark.slow
 def test_the_unguarded_coarse_control_hyperextends(coarse_pair):
     _, unguarded, _ = coarse_pair
     assert unguarded.phi_backoff == 0.0 and unguarded.replay_report is None
     assert replay(unguarded).min_phi < -2e-4  # measured -5.6e-4 rad
 
 
+@pytest.mark.slow
 def test_guarded_control_keeps_phi_nonnegative_on_the_exact_model(coarse_pair):
     problem, unguarded, guarded = coarse_pair
     rep = replay(guarded)
@@ -57,6 +59,7 @@ def test_guarded_control_keeps_phi_nonnegative_on_the_exact_model(coarse_pair):
     assert "re-solved with phi >= 1.1" in guarded.guess
 
 
+@pytest.mark.slow
 def test_backoff_survives_save_and_load(coarse_pair, tmp_path):
     _, _, guarded = coarse_pair
     path = tmp_path / "guarded.npz"
@@ -67,6 +70,7 @@ def test_backoff_survives_save_and_load(coarse_pair, tmp_path):
     assert replay(back).min_phi == pytest.approx(guarded.replay_report.min_phi, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_a_failed_resolve_keeps_the_solution_and_counts_its_cost(coarse_pair):
     _, unguarded, _ = coarse_pair
 
@@ -82,6 +86,7 @@ def test_a_failed_resolve_keeps_the_solution_and_counts_its_cost(coarse_pair):
     assert "still goes" in out.guess and out.replay_report.min_phi < 0.0
 
 
+@pytest.mark.slow
 def test_a_control_that_keeps_phi_is_not_resolved():
     # minimal model, LGR, N = 60: the replay ends 6.9e-6 rad short of extension (measured)
     sol = solve(min_time_extension("minimal"), CollocationOptions(n_intervals=60, print_level=0))
@@ -106,6 +111,7 @@ def test_backed_off_problem():
         backed_off(replace(base, bounds={"phi": (None, 1e-6)}, terminal={"phi_dot": 0.0}), 2e-5)
 
 
+@pytest.mark.slow
 def test_no_room_to_back_off_keeps_the_solution(coarse_pair):
     # an upper bound on phi below the back-off: the guard says so and returns the solution it has
     _, unguarded, _ = coarse_pair
@@ -119,6 +125,7 @@ def test_no_room_to_back_off_keeps_the_solution(coarse_pair):
     assert "no back-off possible: cannot back phi off" in out.guess
 
 
+@pytest.mark.slow
 def test_the_resolve_starts_from_the_solution_multipliers(coarse_pair, tmp_path):
     # the guard's re-solve is primal-dual warm-started from the multipliers of the solution it guards; started
     # primal only (as from a solution file, which keeps none) it must land on the same backed-off optimum

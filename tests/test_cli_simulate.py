@@ -164,6 +164,7 @@ def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
 
 
+@pytest.mark.slow
 def test_module_entry_point_in_subprocess(tmp_path: Path) -> None:
     out = tmp_path / "m.json"
     cmd = [sys.executable, "-m", "problems.cli", "simulate", "--model", "minimal", "--t-final", "0.5"]
@@ -175,12 +176,14 @@ def test_module_entry_point_in_subprocess(tmp_path: Path) -> None:
     assert bad.stderr.count("\n") == 1 and "Mm" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("kneeocp") is None, reason="console script not installed (pip install -e .)")
 def test_console_script_in_subprocess() -> None:
     bad = subprocess.run(["kneeocp", "simulate", "--model", "foo"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.startswith("kneeocp: error: --model")
 
 
+@pytest.mark.slow
 def test_reproduce_writes_figures_and_comparison(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The whole Chapter VII (30 runs, about 15 s): every target run within the bar, PNGs and JSON written."""
     assert main(["reproduce", "--out", str(tmp_path)]) == 0
@@ -199,6 +202,7 @@ def test_reproduce_writes_figures_and_comparison(tmp_path: Path, capsys: pytest.
     assert "not a target (erratic, see spec)" in printed
 
 
+@pytest.mark.slow
 def test_reproduce_reports_a_failed_run_and_goes_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A run whose simulation fails is reported with its message; the others are still compared and drawn."""
 

@@ -38,6 +38,7 @@ def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> N
     assert "must be >= 2" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # trapezoidal, N = 20: the unguarded replay goes 5.6e-4 rad past extension (measured)
     guarded = _solve(tmp_path, "--scheme", "trapezoidal")

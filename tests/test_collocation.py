@@ -133,6 +133,7 @@ def test_input_scaling_changes_the_variables_not_the_problem():
         CollocationOptions(input_scaling=-1.0)
 
 
+@pytest.mark.slow
 def test_mumps_pivot_order_reaches_ipopt_and_is_checked():
     # the ordering changes only the rounding of MUMPS' factors: AMD (the default) and MUMPS' automatic choice
     # reach the same optimum (measured: minimal LGR N = 30, T = 0.2560911 s both, 22 iterations)
@@ -148,6 +149,7 @@ def test_mumps_pivot_order_reaches_ipopt_and_is_checked():
         CollocationOptions(mumps_pivot_order=1)
 
 
+@pytest.mark.slow
 def test_sign_conditions_hold_at_the_mesh_nodes():
     # the reduced model's Ft >= 0 is bounded at the mesh nodes, not at interior collocation points: bounded there
     # too, the first interval's input stopped at 0.46 (a spurious optimum, T 0.248449 s at LGR-3 N = 200)

@@ -84,6 +84,7 @@ def complete_schemes():
     }
 
 
+@pytest.mark.slow
 def test_complete_model_schemes_agree_on_adapted_meshes(complete_schemes):
     # measured at N = 50: LGR 0.271428, HS 0.271493, trapezoidal 0.270275 s; LGR at N = 200: 0.271446 s.
     # On uniform meshes the same three gave 0.272595, 0.267802 and 0.264221 s (replays 2-9 mrad short).
@@ -94,6 +95,7 @@ def test_complete_model_schemes_agree_on_adapted_meshes(complete_schemes):
         assert sol.t_final == pytest.approx(reference, rel=5e-3), scheme
 
 
+@pytest.mark.slow
 def test_complete_model_replays_land_on_adapted_meshes(complete_schemes):
     # measured: LGR -5.8e-6, HS 9.1e-5, trapezoidal 8.6e-4 rad (uniform: 2.0e-3, 8.8e-3, 8.6e-3)
     bounds = {"lgr": 1e-4, "hermite-simpson": 3e-4, "trapezoidal": 2e-3}
@@ -101,6 +103,7 @@ def test_complete_model_replays_land_on_adapted_meshes(complete_schemes):
         assert abs(replay(sol).final_angle_error) < bounds[scheme], scheme
 
 
+@pytest.mark.slow
 def test_adapted_mesh_survives_save_and_load(complete_schemes, tmp_path):
     sol = complete_schemes["lgr"]
     path = tmp_path / "sol.npz"
@@ -118,6 +121,7 @@ def minimal_fine():
     return problem, options, solve(problem, options)
 
 
+@pytest.mark.slow
 def test_continuation_solves_fine_meshes_from_a_coarse_one(minimal_fine):
     problem, options, sol = minimal_fine
     assert options.coarse_intervals() == 50
@@ -129,6 +133,7 @@ def test_continuation_solves_fine_meshes_from_a_coarse_one(minimal_fine):
     assert abs(replay(sol).final_angle_error) < 5e-5  # measured 8.7e-6
 
 
+@pytest.mark.slow
 def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine, monkeypatch):
     problem, options, _ = minimal_fine
     S = importlib.import_module("ocp.solve")  # the module (the package exports the function as ocp.solve)
@@ -146,6 +151,7 @@ def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine, monke
     assert sol.t_final == pytest.approx(0.25607, rel=2e-4)
 
 
+@pytest.mark.slow
 def test_failed_stages_count_in_the_reported_iterations_and_seconds(minimal_fine, monkeypatch):
     problem, options, _ = minimal_fine
     S = importlib.import_module("ocp.solve")
@@ -176,6 +182,7 @@ def test_no_continuation_below_the_threshold_or_when_off():
     assert CollocationOptions(n_intervals=400, hessian="exact").coarse_intervals() is None
 
 
+@pytest.mark.slow
 def test_continuation_solves_directly_when_the_fine_stage_is_worse(minimal_fine, monkeypatch):
     problem, options, reference = minimal_fine
     S = importlib.import_module("ocp.solve")
@@ -193,6 +200,7 @@ def test_continuation_solves_directly_when_the_fine_stage_is_worse(minimal_fine,
     assert sol.t_final == pytest.approx(reference.t_final, rel=2e-4)
 
 
+@pytest.mark.slow
 def test_shared_inputs_before_the_guess_first_changes():
     # min_input_interval = 0.5: the activation-onset cluster of short intervals shares inputs, nothing after it
     fr = np.array([0.01, 0.01, 0.01, 0.2, 0.02, 0.02, 0.3, 0.02, 0.41])

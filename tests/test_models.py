@@ -170,6 +170,7 @@ def test_complete_and_simplified_complete_agree_on_the_active_burst(params):
     assert ft_c == pytest.approx(1556, rel=0.01)
 
 
+@pytest.mark.slow
 def test_stiff_integrators_agree_on_run_8(params):
     # Run 8 (complete model, burst) shortened to 0.6 s. Measured min phi: Radau 0.06868131, BDF 0.06868130,
     # LSODA 0.06868130 (spread 1.4e-8 rad), at t = 0.24490 s.

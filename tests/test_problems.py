@@ -32,6 +32,7 @@ def min_time_solution(request):
     return request.param, sol, replay(sol)
 
 
+@pytest.mark.slow
 def test_min_time_converges_within_constraints(min_time_solution):
     model, sol, _ = min_time_solution
     assert sol.status in SUCCESS
@@ -46,6 +47,7 @@ def test_min_time_converges_within_constraints(min_time_solution):
     assert abs(sol.states["phi"][-1] - sol.phi_backoff) < 1e-8 and abs(sol.states["phi_dot"][-1]) < 1e-6
 
 
+@pytest.mark.slow
 def test_min_time_replay_lands(min_time_solution):
     # issue 4's target at the default mesh: the exact model misses phi(T) = 0 by < 1e-4 rad, never past it
     model, sol, rep = min_time_solution
@@ -56,6 +58,7 @@ def test_min_time_replay_lands(min_time_solution):
     assert rep.max_abs_error["phi"] < 10 * bound
 
 
+@pytest.mark.slow
 def test_min_time_control_is_bang_bang(min_time_solution):
     # full activation first, then off to brake: the first 80 % of the intervals are on, the last 3 off
     _, sol, _ = min_time_solution
@@ -82,7 +85,10 @@ def _burst_reference(model: str, horizon: float = 0.3):
     return traj.extremum("Ft")[0], float(np.trapezoid(traj["Ft"], traj.t))
 
 
-@pytest.mark.parametrize("model", ["minimal", "simplified_complete", "reduced", "complete"])
+@pytest.mark.parametrize(
+    "model",
+    ["minimal", *(pytest.param(m, marks=pytest.mark.slow) for m in ("simplified_complete", "reduced", "complete"))],
+)
 def test_max_force_extension_at_least_the_burst(model):
     # the burst is feasible and only extends until it stops, so its peak bounds the optimum from below
     problem = max_tendon_force(model, variant="extension")
@@ -93,6 +99,7 @@ def test_max_force_extension_at_least_the_burst(model):
     assert sol.min_phi > -1e-4
 
 
+@pytest.mark.slow
 def test_max_force_peak_uses_an_eccentric_contraction():
     # minimal model: the best optimum lets the leg fall back and activates while the muscle lengthens
     problem = max_tendon_force("minimal", variant="peak")
@@ -104,6 +111,7 @@ def test_max_force_peak_uses_an_eccentric_contraction():
     assert replay(sol).trajectory.extremum("Ft")[0] > burst_peak + 2000.0
 
 
+@pytest.mark.slow
 def test_max_force_impulse_at_least_the_burst():
     problem = max_tendon_force("minimal", variant="impulse")
     sol = solve(problem, CollocationOptions(n_intervals=60, print_level=0))

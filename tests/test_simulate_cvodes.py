@@ -28,7 +28,7 @@ def simulated(number: int, method: str) -> Trajectory:
     return run_thesis(number, method=method)[1]
 
 
-@pytest.mark.parametrize("number", [8, 2, 10, 22])
+@pytest.mark.parametrize("number", [8, 2, 10, pytest.param(22, marks=pytest.mark.slow)])
 def test_cvodes_agrees_with_scipy_on_thesis_runs(number: int) -> None:
     reference = "Radau" if number in LSODA_STALLS else "LSODA"
     cv, ref = measure(simulated(number, "cvodes")), measure(simulated(number, reference))
@@ -97,6 +97,7 @@ def test_a_failing_cvodes_integration_raises_simulation_failed() -> None:
         simulate(model, control=Burst(0.0, 1.0), t_final=0.4, method="cvodes", fallback=None)
 
 
+@pytest.mark.slow
 def test_the_fallback_reintegrates_the_failed_segment() -> None:
     model = get_model("complete")
     traj = simulate(model, control=Burst(0.0, 1.0), t_final=0.4)

@@ -35,6 +35,7 @@ def local_rows(tmp_path_factory):
     return out, run_sweep(SPEC, "minimal", VARY, out, workers=2, progress=False)
 
 
+@pytest.mark.slow
 def test_csv_holds_every_point_with_status(local_rows):
     out, rows = local_rows
     with open(out / "sweep.csv") as fh:
@@ -46,6 +47,7 @@ def test_csv_holds_every_point_with_status(local_rows):
     assert times == sorted(times) and times[-1] > times[0] + 0.03
 
 
+@pytest.mark.slow
 def test_failed_point_is_recorded_not_valued(tmp_path):
     # Fmax = 100 N cannot lift the leg: that point fails with a status, the others still solve
     rows = run_sweep(SPEC, "minimal", [("Fmax", [100.0, 3913.0])], tmp_path, workers=1, progress=False)
@@ -56,6 +58,7 @@ def test_failed_point_is_recorded_not_valued(tmp_path):
     assert table[0]["objective"] == "" and table[0]["success"] == "False"
 
 
+@pytest.mark.slow
 def test_killed_and_resumed_sweep_equals_uninterrupted(local_rows, tmp_path):
     _, reference = local_rows
     out = tmp_path / "killed"
@@ -99,6 +102,7 @@ def test_killed_and_resumed_sweep_equals_uninterrupted(local_rows, tmp_path):
         assert o1 == pytest.approx(o2, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_dask_run_equals_local_run(local_rows, tmp_path):
     distributed = pytest.importorskip("distributed")
     _, reference = local_rows
@@ -111,6 +115,7 @@ def test_dask_run_equals_local_run(local_rows, tmp_path):
     assert json.loads((tmp_path / "sweep.json").read_text())["rows"][0]["status"] in SUCCESS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("adapt", [False, True])
 def test_warm_and_cold_starts_agree(adapt):
     options = replace(SPEC.options(), adapt_mesh=adapt)
@@ -126,6 +131,7 @@ def test_warm_and_cold_starts_agree(adapt):
         assert warm.objective == pytest.approx(cold.objective, rel=3e-4)
 
 
+@pytest.mark.slow
 def test_sweep_points_try_warm_and_cold(tmp_path):
     params = KneeParameters(Bm=300.0)
     neighbour, _ = solve_spec(SPEC, "minimal", KneeParameters(Bm=250.0))
