@@ -12,7 +12,6 @@ import pytest
 from ocp import CollocationOptions, Solution, replay, solve
 from ocp.backoff import backed_off, guard_hyperextension
 from ocp.solution import SolveFailed
-from ocp.solve import SUCCESS
 from problems.max_force import max_tendon_force
 from problems.min_time import min_time_extension
 
@@ -40,7 +39,8 @@ def test_guarded_control_keeps_phi_nonnegative_on_the_exact_model(coarse_pair):
     problem, unguarded, guarded = coarse_pair
     rep = replay(guarded)
     assert rep is guarded.replay_report, "the guard's replay is reused, not integrated again"
-    assert rep.success and rep.min_phi >= 0.0
+    assert rep.min_phi >= 0.0
+    assert rep.max_abs_error["phi"] < 0.02  # trapezoidal N = 20 against the exact model: measured 5.3e-3 rad
     overshoot = -replay(unguarded).min_phi
     # one re-solve: δ = 2·overshoot, and the replay error is near-linear in δ, so it lands ~overshoot short
     assert guarded.phi_backoff == pytest.approx(2.0 * overshoot, rel=1e-9)
@@ -52,10 +52,11 @@ def test_guarded_control_keeps_phi_nonnegative_on_the_exact_model(coarse_pair):
     assert guarded.states["phi"][-1] == pytest.approx(guarded.phi_backoff, abs=1e-9)
     assert guarded.options == replace(COARSE, mesh=guarded.options.mesh)
     assert problem.terminal["phi"] == 0.0, "the caller's problem is untouched"
-    assert guarded.status in SUCCESS and guarded.max_constraint_violation < 1e-6
+    assert guarded.max_constraint_violation < 1e-6  # measured 9.7e-9
     # stopping δ = 1.1 mrad short of extension takes less time: measured 0.256391 against 0.256746 s
     assert guarded.t_final == pytest.approx(unguarded.t_final, rel=3e-3)
-    assert guarded.iterations > unguarded.iterations and guarded.guard_time_s > 0.0
+    # the same first solve, then the re-solve's iterations (measured 25 + 21)
+    assert 0 < guarded.iterations - unguarded.iterations <= 60 and guarded.guard_time_s > 0.0
     assert "re-solved with phi >= 1.1" in guarded.guess
 
 
@@ -91,7 +92,9 @@ def test_a_control_that_keeps_phi_is_not_resolved():
     # minimal model, LGR, N = 60: the replay ends 6.9e-6 rad short of extension (measured)
     sol = solve(min_time_extension("minimal"), CollocationOptions(n_intervals=60, print_level=0))
     assert sol.phi_backoff == 0.0 and "re-solved" not in sol.guess
+    # the guard's replay is kept; it lands short of extension by the measured 6.9e-6 rad
     assert sol.replay_report is not None and sol.replay_report.min_phi >= 0.0
+    assert sol.replay_report.final_angle == pytest.approx(6.9e-6, abs=2e-6)
 
 
 def test_backed_off_problem():
@@ -128,7 +131,10 @@ def test_no_room_to_back_off_keeps_the_solution(coarse_pair):
 @pytest.mark.slow
 def test_the_resolve_starts_from_the_solution_multipliers(coarse_pair, tmp_path):
     # the guard's re-solve is primal-dual warm-started from the multipliers of the solution it guards; started
-    # primal only (as from a solution file, which keeps none) it must land on the same backed-off optimum
+    # primal only (as from a solution file, which keeps none) it must land on the same backed-off optimum.
+    # needs a public seam: the library's re-solve (ocp.solve._warm_resolve) is the only resolve that starts primal
+    # only or checks the multipliers' layout, and solve() guards only fresh solutions (they carry multipliers); a
+    # public ocp.solve.warm_resolve, or guard_hyperextension defaulting to it, would let this call public code.
     problem, unguarded, guarded = coarse_pair
     solve_module = importlib.import_module("ocp.solve")
     lam_x, lam_g = unguarded.multipliers

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 
-from ocp.solve import SUCCESS
 from problems.cli import main
 
 
@@ -20,7 +19,8 @@ def _solve(tmp_path: Path, *flags: str) -> dict:
 
 def test_default_mesh_is_adapted(tmp_path: Path) -> None:
     data = _solve(tmp_path)
-    assert data["status"] in SUCCESS and data["mesh"] == "adapted"
+    assert data["mesh"] == "adapted"
+    assert data["max_constraint_violation"] < 1e-6 and data["iterations"] <= 60  # measured 1.0e-8, 18 iterations
     # the onset of activation (tau_act = 1.2 ms) gets the shortest intervals: measured 0.9 ms against 30 ms
     assert data["shortest_interval_s"] < 0.2 * data["longest_interval_s"]
     assert data["final_time"] == pytest.approx(0.2561, rel=3e-3)  # measured 0.25625 at N = 20

@@ -14,7 +14,6 @@ from ocp import mesh as M
 from ocp.guess import guess_run
 from ocp.mesh import shared_inputs
 from ocp.solution import Solution
-from ocp.solve import SUCCESS
 from problems.min_time import min_time_extension
 
 
@@ -90,8 +89,10 @@ def test_complete_model_schemes_agree_on_adapted_meshes(complete_schemes):
     # On uniform meshes the same three gave 0.272595, 0.267802 and 0.264221 s (replays 2-9 mrad short).
     reference = 0.271446
     for scheme, sol in complete_schemes.items():
-        assert sol.status in SUCCESS, scheme
-        assert sol.options.mesh is not None
+        assert sol.max_constraint_violation < 1e-6, scheme  # measured 9.7e-9 to 2.7e-8
+        # adapted to the guess: the interval ratio reaches the cap (measured 50.0 for each scheme; uniform: 1)
+        fr = np.asarray(sol.options.mesh)
+        assert fr.max() / fr.min() > 0.5 * M.MAX_RATIO, scheme
         assert sol.t_final == pytest.approx(reference, rel=5e-3), scheme
 
 
@@ -126,15 +127,19 @@ def test_continuation_solves_fine_meshes_from_a_coarse_one(minimal_fine):
     problem, options, sol = minimal_fine
     assert options.coarse_intervals() == 50
     assert sol.guess.startswith("continuation: N=50")
-    assert sol.status in SUCCESS and sol.n_intervals == 200
+    assert sol.n_intervals == 200
     direct = solve(problem, replace(options, continuation=False))
-    # measured: 0.2560700 both ways (62 against 256 iterations)
+    # measured: 0.2560699 against 0.2560737 s, 69 against 251 iterations (both stages counted)
     assert sol.t_final == pytest.approx(direct.t_final, rel=1e-4)
+    assert sol.iterations < 0.5 * direct.iterations, "what continuation is for"
     assert abs(replay(sol).final_angle_error) < 5e-5  # measured 8.7e-6
 
 
 @pytest.mark.slow
 def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine, monkeypatch):
+    # needs a public seam: a way to run the continuation with a given one-mesh solve (as guard_hyperextension takes
+    # its re-solve), e.g. ocp.solve.solve_continued(problem, options, guess, solve_once). No public knob fails or
+    # worsens one stage alone (max_iter and ipopt_extra reach every stage), so this patches ocp.solve._solve_once.
     problem, options, _ = minimal_fine
     S = importlib.import_module("ocp.solve")  # the module (the package exports the function as ocp.solve)
 
@@ -147,12 +152,17 @@ def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine, monke
 
     monkeypatch.setattr(S, "_solve_once", failing_coarse)
     sol = S.solve(problem, replace(options, n_intervals=160))
-    assert sol.guess.startswith("simulation") and sol.status in SUCCESS
+    assert sol.guess.startswith("simulation")
+    assert "coarse stage N=40 failed: Maximum_Iterations_Exceeded, 3 it" in sol.guess
+    assert sol.max_constraint_violation < 1e-6
     assert sol.t_final == pytest.approx(0.25607, rel=2e-4)
 
 
 @pytest.mark.slow
 def test_failed_stages_count_in_the_reported_iterations_and_seconds(minimal_fine, monkeypatch):
+    # needs a public seam: a way to run the continuation with a given one-mesh solve (as guard_hyperextension takes
+    # its re-solve), e.g. ocp.solve.solve_continued(problem, options, guess, solve_once). No public knob fails or
+    # worsens one stage alone (max_iter and ipopt_extra reach every stage), so this patches ocp.solve._solve_once.
     problem, options, _ = minimal_fine
     S = importlib.import_module("ocp.solve")
     real = S._solve_once
@@ -184,6 +194,9 @@ def test_no_continuation_below_the_threshold_or_when_off():
 
 @pytest.mark.slow
 def test_continuation_solves_directly_when_the_fine_stage_is_worse(minimal_fine, monkeypatch):
+    # needs a public seam: a way to run the continuation with a given one-mesh solve (as guard_hyperextension takes
+    # its re-solve), e.g. ocp.solve.solve_continued(problem, options, guess, solve_once). No public knob fails or
+    # worsens one stage alone (max_iter and ipopt_extra reach every stage), so this patches ocp.solve._solve_once.
     problem, options, reference = minimal_fine
     S = importlib.import_module("ocp.solve")
     real = S._solve_once

@@ -41,7 +41,7 @@ def test_cvodes_agrees_with_scipy_on_thesis_runs(number: int) -> None:
 def test_cvodes_is_the_default_and_reports_its_statistics() -> None:
     assert DEFAULT_METHOD == "cvodes"
     traj = simulated(8, "cvodes")
-    assert traj.method == "cvodes" and traj.success
+    assert traj.method == "cvodes" and traj.message == "reached the final time"  # no fallback, no restart
     assert traj.n_steps > 100 and traj.nfev >= traj.n_steps and traj.njev > 0 and traj.nlu > 0
     assert {"netfails", "nniters", "nncfails"} <= set(traj.stats)
     # samples: the output grid, at most CVODES_OUTPUT_STEP apart, and restarting at the burst's end
@@ -58,7 +58,11 @@ def test_hermite_dense_output_follows_the_samples_and_the_model() -> None:
     tt = np.linspace(0.05, 2.9, 157)
     scale = np.array([1.0, 10.0, 1000.0, 0.1, 0.5, 1.0])[:, None]
     assert np.max(np.abs(traj.state_at(tt) - lsoda.state_at(tt)) / scale) < 1e-5
-    assert traj.value_at("phi", 1.0) == pytest.approx(traj.state_at(1.0)[0])
+    # value_at by name: at a sample it is the stored state and output; between samples LSODA's (another integrator)
+    k = int(np.searchsorted(traj.t, 1.0))
+    assert traj.value_at("phi", traj.t[k]) == pytest.approx(traj.states["phi"][k], rel=1e-12)
+    assert traj.value_at("Fact", traj.t[k]) == pytest.approx(traj.outputs["Fact"][k], rel=1e-9)
+    assert traj.value_at("phi", 1.0) == pytest.approx(lsoda.value_at("phi", 1.0), abs=1e-5)
     assert traj.value_at("Mt", 0.1) == pytest.approx(traj.params.rp * traj.value_at("Ft", 0.1), rel=1e-12)
     # outputs (evaluated on first access) agree with the scipy path's at the sample both have: the burst's end
     i, j = int(np.flatnonzero(traj.t == 0.2)[0]), int(np.flatnonzero(lsoda.t == 0.2)[0])

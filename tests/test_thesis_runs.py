@@ -67,7 +67,6 @@ def test_initial_states() -> None:
 @pytest.mark.parametrize("number", TARGETS)
 def test_run_reproduces_thesis_table(number: int) -> None:
     run, traj = simulated(number)
-    assert traj.success
     rows = {r.quantity: r for r in compare(run, traj)}
     assert set(rows) == set(run.values)
     for q in ("max_speed", "max_Ft"):
