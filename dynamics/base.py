@@ -64,6 +64,10 @@ outputs (path constraints, objectives). A model overrides it per name in ``extra
 class Model(abc.ABC):
     """What the optimiser and the simulator need of any model: names, units, scales, bounds, dynamics.
 
+    ``parameters_type`` is a frozen dataclass with ``vector()`` (values in a fixed order), ``as_dict()`` (which its
+    constructor takes back) and ``symbolic(kind)`` (a CasADi symbol vector and the same names bound to its entries);
+    a default-constructed one is the model's default parameters.
+
     ``state_bounds`` hold at every point of a trajectory (the model's range of validity); ``node_bounds`` only at
     the mesh nodes of a transcription (sign conditions a collocation polynomial may cross between nodes by its
     transcription error, where the model stays defined). ``limit_state`` names a state whose lower bound the

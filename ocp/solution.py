@@ -270,8 +270,9 @@ class Solution:
         write_atomic(path, write)
 
     @staticmethod
-    def load(path: str) -> Solution:
-        """Read a file written by :meth:`save`; raises :class:`SolutionFileError` when it is not one."""
+    def load(path: str, model: Any = None) -> Solution:
+        """Read a file written by :meth:`save`; raises :class:`SolutionFileError` when it is not one. ``model``: the
+        model object for a model not in :data:`dynamics.MODELS` (its name must match the file's)."""
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
@@ -296,7 +297,7 @@ class Solution:
         if not required <= set(arrays):
             raise SolutionFileError(f"{path}: not a kneeocp solution file (missing {sorted(required - set(arrays))})")
         try:
-            return _from_meta(meta, arrays)
+            return _from_meta(meta, arrays, model)
         except (KeyError, TypeError, ValueError) as exc:
             raise SolutionFileError(f"{path}: inconsistent solution file ({exc})") from None
 
@@ -344,9 +345,15 @@ def _upgrade_format_1(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> tu
     return meta, arrays
 
 
-def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Solution:
+def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray], model: Any = None) -> Solution:
     pd = meta["problem"]
-    model = get_model(pd["model"])
+    if model is None:
+        model = get_model(pd["model"])
+    elif model.name != pd["model"]:
+        raise ValueError(f"the file holds a solution of the {pd['model']} model, not of {model.name}")
+    for key, names in (("state_names", model.state_names), ("input_names", model.input_names)):
+        if key in meta and tuple(meta[key]) != tuple(names):
+            raise ValueError(f"the file's {key} {meta[key]} are not the {model.name} model's {list(names)}")
     params = model.parameters_type(**meta["params"])
     problem = OcpProblem.from_description(pd, model, params)
     options = CollocationOptions.from_description(meta["options"])

@@ -8,7 +8,6 @@ import pytest
 
 from dynamics import (
     MODELS,
-    OUTPUT_UNITS,
     Burst,
     KneeParameters,
     PiecewiseConstant,
@@ -58,11 +57,22 @@ def test_functions_have_named_inputs(name, smoothing):
     n_p = len(KneeParameters.names())
     for f in (ode_function(model, smoothing), outputs_function(model, smoothing)):
         assert isinstance(f, ca.Function)
-        assert f.name_in() == ["x", "n", "p"]
-        assert [f.size_in(i) for i in range(3)] == [(model.n_states, 1), (1, 1), (n_p, 1)]
+        assert f.name_in() == ["x", "u", "p"]
+        assert [f.size_in(i) for i in range(3)] == [(model.n_states, 1), (model.n_inputs, 1), (n_p, 1)]
     assert ode_function(model, smoothing).name_out() == ["xdot"]
     assert ode_function(model, smoothing).size_out(0) == (model.n_states, 1)
-    assert outputs_function(model, smoothing).name_out() == list(OUTPUT_UNITS)
+    assert outputs_function(model, smoothing).name_out() == list(model.output_names)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_models_declare_only_the_outputs_they_have(name):
+    # no dummy outputs: the reduced model has no parallel damping (spec 5.22), the minimal a rigid tendon (6.12)
+    model = MODELS[name]
+    missing = {"complete": set(), "simplified_complete": set(), "reduced": {"Fd"}, "minimal": {"lt"}}[name]
+    full = {"Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt", "Mt", "Mp", "Md", "G", "phi_ddot"}
+    assert set(model.output_names) == full - missing
+    assert model.input_names == ("n",)
+    assert all(model.unit(q) for q in model.quantity_names)  # every quantity has a unit
 
 
 # --- at rest hanging, n = 0 ------------------------------------------------------------------------
@@ -99,8 +109,8 @@ def test_rest_hanging_is_nearly_an_equilibrium(params, name):
 @SMOOTHINGS
 def test_symbolic_and_numeric_evaluation_agree(params, name, smoothing):
     model = MODELS[name]
-    x_num = model.state(params, **AWAY)
-    x_sym, n_sym = ca.SX.sym("x", model.n_states), ca.SX.sym("n")
+    x_num = model.state(**{k: v for k, v in AWAY.items() if k in model.state_names})
+    x_sym, n_sym = ca.SX.sym("x", model.n_states), ca.SX.sym("u", 1)
     p_vec, p_sym = SymbolicParameters.symbol(ca.SX)
     xdot_sym, out_sym = model.evaluate(x_sym, n_sym, p_sym, smoothing)
     substituted = ca.evalf(
@@ -110,7 +120,7 @@ def test_symbolic_and_numeric_evaluation_agree(params, name, smoothing):
             ca.DM([*x_num, 1.0, *params.vector()]),
         )
     )
-    xdot_num, out_num = model.evaluate(x_num, 1.0, params, smoothing)
+    xdot_num, out_num = model.evaluate(x_num, [1.0], params, smoothing)
     numeric = np.array([float(v) for v in [*xdot_num, out_num["Ft"]]])
     called = np.asarray(ode_function(model, smoothing)(x_num, 1.0, params.vector())).ravel()
     np.testing.assert_allclose(np.asarray(substituted).ravel(), numeric, rtol=1e-12, atol=1e-12)
@@ -122,7 +132,7 @@ def test_symbolic_and_numeric_evaluation_agree(params, name, smoothing):
 def test_smoothed_equals_exact_away_from_breakpoints(params, name):
     # Compact support: outside every smoothing window the two forms are the same expression.
     model = MODELS[name]
-    x = model.state(params, **AWAY)
+    x = model.state(**{k: v for k, v in AWAY.items() if k in model.state_names})
     exact = np.asarray(ode_function(model)(x, 1.0, params.vector())).ravel()
     smooth = np.asarray(ode_function(model, Smoothing())(x, 1.0, params.vector())).ravel()
     np.testing.assert_allclose(smooth, exact, rtol=1e-12, atol=1e-12)
@@ -256,7 +266,7 @@ def test_simulation_follows_a_piecewise_constant_input(params):
     assert tr.t[0] == 0.0 and tr.t[-1] == 0.4 and 0.1 in tr.t and 0.3 in tr.t  # restarts at the breakpoints
     inside = (tr.t != 0.1) & (tr.t != 0.3)
     expected = np.where(tr.t < 0.1, 0.2, np.where(tr.t < 0.3, 1.0, 0.0))
-    np.testing.assert_array_equal(tr.n[inside], expected[inside])
-    np.testing.assert_array_equal(tr.n[inside], [pc(t) for t in tr.t[inside]])
+    np.testing.assert_array_equal(tr.inputs["n"][inside], expected[inside])
+    np.testing.assert_array_equal(tr.inputs["n"][inside], [pc(t) for t in tr.t[inside]])
     # Exactly at a breakpoint the recorded n is the value of the segment that ends there (0.2 at 0.1 s, 1 at
     # 0.3 s), while pc(t) gives the segment that starts there; only n is affected (the state is shared).
