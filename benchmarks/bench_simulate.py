@@ -6,9 +6,9 @@ the extraction of the table's quantities from dense output, which for cvodes inc
 splines), integrator steps and right-hand-side evaluations, and the ratio to LSODA. cvodes runs with
 ``fallback=None``, so a CVODES failure shows as ``fail`` instead of a silent Radau re-integration. A simulation that
 has not finished after ``--timeout`` seconds is reported as ``stall`` (LSODA freezes its step size on runs 4, 6 and
-22, see ``problems.thesis_runs.STALL_METHOD``); one that raises ``SimulationFailed`` as ``fail``. The last columns
+22, see docs/decisions-problems.md); one that raises ``SimulationFailed`` as ``fail``. The last columns
 give the largest spread between the integrators that finished, of Max V and Max Ft (relative) and of the extension
-``min φ`` (mrad), and the integrator ``problems.thesis_runs`` uses for the run.
+``min φ`` (mrad), and the integrator ``problems.thesis.runs`` uses for the run.
 
 Not a test: run it as ``PYTHONPATH=. python benchmarks/bench_simulate.py [--repeats 5] [--runs 8 14]``.
 """
@@ -25,8 +25,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from dynamics import SimulationFailed, jacobian_function, ode_function, outputs_function
-from dynamics.simulate import DEFAULT_METHOD
-from problems.thesis_runs import RUNS, measure, run_thesis
+from problems.thesis import RUNS, measure, run_thesis
 
 METHODS = ("cvodes", "LSODA", "BDF", "Radau")
 QUANTITIES = ("max_speed", "max_Ft", "extension")
@@ -144,7 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         run = RUNS[n]
         timings = {m: time_run(n, m, args.repeats, args.timeout, args.with_measure) for m in args.methods}
         dv, df, de = spreads(list(timings.values()))
-        used = run.method or DEFAULT_METHOD
+        used = run.integrator
         cells = " ".join(f"{timings[m].cell(timings.get(ref)):>24}" for m in args.methods)
         print(f"{n:>3} {run.model_name:<20}{cells}   {dv:>12.1e} {df:>8.1e} {de:>9.1e}  {used}")
         for m, t in timings.items():
@@ -160,7 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     if ref in totals and totals[ref] > 0:
         print("ratios to " + ref + ": " + ", ".join(f"{m} {s / totals[ref]:.2f}x" for m, s in totals.items()))
-    print(f"all runs with the integrator problems.thesis_runs uses: {used_total:.2f} s")
+    print(f"all runs with the integrator problems.thesis.runs uses: {used_total:.2f} s")
     print(f"benchmark wall time {time.perf_counter() - started:.0f} s")
     return 0
 

@@ -9,13 +9,9 @@ from ocp import FreeTime, MinimizeFinalTime, OcpProblem
 MIN_TIME_SMOOTHING = {"complete": Smoothing(force=0.1)}
 """The optimiser's smoothing for minimum-time extension where it is not :class:`Smoothing`'s default.
 
-The complete model gets 0.1 N (not 0.5 N) on force switches, chosen by the replay of its optimum (N = 100,
-adapted mesh): the tendon starts slack at ``Ft = 0``, on the jump of ``Kt`` from ``kc = 5`` to ``kti = 31140``
-N/m, and width 0.5 N left the replay 4.0e-5 rad past extension (hyperextended), 0.1 N 6e-6 rad, 0.02 N 5e-6 rad
-at 3.5× the iterations at N = 200. The other models' replays did not improve (minimal 9.0e-6 either way, reduced
-6.3e-6 against 1.1e-5, simplified complete 6.5e-6 either way) and the minimal model's solves got slower (N = 200:
-131 against 73 iterations), so they keep the default. The maximum-force problems keep it too: at 0.1 N the
-complete model's ``extension`` variant fell into a worse optimum (1514 N against the burst's 1556 N)."""
+The complete model gets 0.1 N (not 0.5 N) on force switches: its tendon starts slack at ``Ft = 0``, on the jump of
+``Kt``, and the wider switch let the exact model's replay of the optimum hyperextend. The other models and the
+maximum-force problems keep the default (measurements: docs/decisions-problems.md)."""
 
 
 def min_time_smoothing(model: str) -> Smoothing:

@@ -1,9 +1,11 @@
-"""The JSON-ready summary of a solve and its replay (shared by the CLI, comparisons and benchmarks)."""
+"""The one summary of a solution and its replay, and the study table row that is a flat view of it."""
 
 from __future__ import annotations
 
 from typing import Any
 
+from dynamics import get_model
+from ocp import SolveFailed, replay
 from ocp.replay import ReplayReport
 from ocp.solution import Solution
 
@@ -34,3 +36,56 @@ def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[st
     if report is not None:
         out["replay"] = report.summary()
     return out
+
+
+def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | None, seconds: float) -> dict[str, Any]:
+    """One study table row: a flat view of a :func:`solution_summary` with its replay, or the failure ``error``.
+
+    Model, states, status, T, peak Ft, objective, iterations, times, the guard's back-off of ``φ ≥ 0`` and the
+    replay figures (``replay_final_angle`` is ``φ_replay(T)``, ``..._error`` its difference from the optimiser's
+    ``φ(T)``); a failed solve has ``success = False`` and no values, never a number.
+    """
+    m = get_model(model)
+    row: dict[str, Any] = {"model": m.name, "states": m.n_states}
+    if summary is None:
+        assert error is not None
+        row.update(
+            success=False,
+            status=error.status,
+            message=str(error),
+            iterations=error.iterations,
+            final_time=None,
+            peak_tendon_force=None,
+            objective=None,
+            solve_seconds=None,
+            wall_seconds=seconds,
+            phi_backoff=None,
+            replay_final_angle=None,
+            replay_final_angle_error=None,
+            replay_min_angle=None,
+        )
+        return row
+    rep = summary["replay"]
+    row.update(
+        success=True,
+        status=summary["status"],
+        message="",
+        iterations=summary["iterations"],
+        final_time=summary["final_time"],
+        peak_tendon_force=summary["peak_tendon_force"],
+        objective=summary["objective"],
+        solve_seconds=summary["solve_seconds"],
+        wall_seconds=seconds,
+        phi_backoff=summary["phi_backoff"],
+        replay_final_angle=rep["final_angle"],
+        replay_final_angle_error=rep["final_angle_error"],
+        replay_min_angle=rep["min_angle"],
+    )
+    return row
+
+
+def solution_row(model: str, solution: Solution | None, error: SolveFailed | None, seconds: float) -> dict[str, Any]:
+    """:func:`study_row` of ``solution`` replayed on the exact model (or of the failure ``error``)."""
+    if solution is None:
+        return study_row(model, None, error, seconds)
+    return study_row(model, solution_summary(solution, replay(solution)), None, seconds)

@@ -21,11 +21,13 @@ import numpy as np
 import pytest
 
 from dynamics import SimulationFailed, Trajectory
-from problems import reproduce as rep
 from problems.cli import main
-from problems.cli_common import CliError, parse_initial, parse_model, parse_sets, write_csv, write_json
-from problems.reproduce import FIGURES
-from problems.thesis_runs import RUNS, ThesisRun, run_thesis
+from problems.cli.arguments import parse_initial, parse_model, parse_sets
+from problems.cli.errors import CliError
+from problems.files import write_columns, write_json
+from problems.plots.thesis_figures import FIGURES
+from problems.thesis import RUNS, ThesisRun, run_thesis
+from problems.thesis import reproduction as rep
 
 ROOT = Path(__file__).resolve().parents[1]
 SUMMARY_KEYS = [
@@ -155,7 +157,7 @@ def test_cli_common_helpers(tmp_path: Path) -> None:
         parse_initial(parse_model("reduced"), ["lm=0.1"])
     write_json(tmp_path / "a.json", {"x": np.float64(1.5), "y": math.inf, "z": np.arange(2)})
     assert _json(tmp_path / "a.json") == {"x": 1.5, "y": None, "z": [0, 1]}
-    write_csv(tmp_path / "a.csv", {"t": ("s", [0.0, 0.1]), "Ft": ("N", np.array([1.0, 2.0]))})
+    write_columns(tmp_path / "a.csv", {"t": ("s", [0.0, 0.1]), "Ft": ("N", np.array([1.0, 2.0]))})
     assert (tmp_path / "a.csv").read_text() == "t [s],Ft [N]\n0.0,1.0\n0.1,2.0\n"
     assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporary files
 

@@ -2,7 +2,7 @@
 
 Agreement bar on the thesis' table quantities (issue "Performance", item 3): 0.1 % on Max V and Max Ft, 0.2 mrad on
 the extension ``min φ`` — a tenth of the spec's bar against the thesis. Run 22 is compared with Radau because LSODA
-stalls on it (``problems.thesis_runs.STALL_METHOD``).
+stalls on it (docs/decisions-problems.md).
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ import pytest
 
 from dynamics import Burst, FunctionControl, PiecewiseLinear, SimulationFailed, Trajectory, get_model, simulate
 from dynamics.simulate import CVODES_OUTPUT_STEP, DEFAULT_METHOD
-from problems.thesis_runs import measure, run_thesis
+from problems.thesis import measure, run_thesis
 
 LSODA_STALLS = (4, 6, 22)
-"""Runs on which LSODA stalls (``problems.thesis_runs.STALL_METHOD``): compared with Radau instead."""
+"""Runs on which LSODA stalls (docs/decisions-problems.md): compared with Radau instead."""
 RELATIVE = 1e-3
 EXTENSION = 2e-4
 

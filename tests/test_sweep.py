@@ -17,8 +17,9 @@ import pytest
 from dynamics import KneeParameters
 from ocp import solve
 from ocp.solve import SUCCESS
-from problems.studies import StudySpec, solve_spec
-from problems.sweep import parse_vary, run_sweep
+from problems.studies.grid import parse_vary
+from problems.studies.spec import StudySpec, solve_spec
+from problems.studies.sweep import run_sweep
 
 SPEC = StudySpec("min-time", nodes=30)
 VARY = [("Bm", [0.0, 250.0, 500.0, 750.0])]

@@ -13,7 +13,7 @@ import math
 import pytest
 
 from dynamics import Trajectory
-from problems.thesis_runs import (
+from problems.thesis import (
     EXTENSION_TOLERANCE,
     RELATIVE_TOLERANCE,
     RUNS,

@@ -1,12 +1,7 @@
-"""Plots of simulated trajectories (functions over results; nothing here simulates or solves).
-
-Figures are built with matplotlib's object-oriented ``Figure`` (rendered by the Agg canvas, no pyplot state and no
-GUI backend) and saved through :func:`save_figure`, which renders into memory and writes the file atomically.
-"""
+"""Panels of simulated trajectories: phase portraits and states or outputs over time (nothing here simulates)."""
 
 from __future__ import annotations
 
-import io
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -15,27 +10,13 @@ from pathlib import Path
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from dynamics import OUTPUT_UNITS, STATE_UNITS, Trajectory
-from ocp.atomic import write_atomic
+from dynamics import Trajectory
+
+from .save import save_figure
+from .style import GRID_ALPHA, LINE_STYLES, PANEL_DPI, label
 
 Curves = Sequence[tuple[str, Trajectory]]
 """Labelled trajectories drawn over each other."""
-
-_STYLES = ("-", "--", ":", "-.")
-_SYMBOLS = {"phi": "φ", "phi_dot": "φ̇", "lm_dot": "l̇m", "phi_ddot": "φ̈"}
-
-
-def label(name: str) -> str:
-    """Axis label with unit, e.g. ``"φ̇ [rad/s]"``."""
-    unit = STATE_UNITS.get(name, OUTPUT_UNITS.get(name, "-"))
-    return f"{_SYMBOLS.get(name, name)} [{unit}]"
-
-
-def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 110) -> Path:
-    """Render ``fig`` as PNG into memory, then write it atomically (never a half-written file)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    return write_atomic(path, lambda h: h.write(buf.getvalue()))
 
 
 @dataclass(frozen=True)
@@ -51,7 +32,7 @@ class Panel:
 def draw(ax: Axes, panel: Panel) -> None:
     """Draw one panel's curves onto ``ax``."""
     for k, (name, traj) in enumerate(panel.curves):
-        style = _STYLES[k % len(_STYLES)]
+        style = LINE_STYLES[k % len(LINE_STYLES)]
         if panel.what == "phase":
             ax.plot(traj["phi"], traj["phi_dot"], style, lw=1.3, label=name)
         else:
@@ -60,7 +41,7 @@ def draw(ax: Axes, panel: Panel) -> None:
     ax.set_xlabel(label("phi") if panel.what == "phase" else "t [s]")
     ax.set_ylabel(label("phi_dot") if panel.what == "phase" else label(panel.what))
     ax.set_title(panel.title, fontsize=9)
-    ax.grid(alpha=0.3)
+    ax.grid(alpha=GRID_ALPHA)
     if len(panel.curves) > 1:
         ax.legend(fontsize=7)
 
@@ -77,7 +58,7 @@ def plot_panels(panels: Sequence[Panel], path: str | os.PathLike[str], title: st
         ax.set_visible(False)
     if title:
         fig.suptitle(title, fontsize=10)
-    return save_figure(fig, path)
+    return save_figure(fig, path, dpi=PANEL_DPI)
 
 
 def plot_trajectory(
@@ -93,15 +74,3 @@ def plot_trajectory(
     curves = [(traj.model.name, traj)]
     panels = [Panel(label(name), curves, name, t_max) for name in names]
     return plot_panels(panels, path, title or f"{traj.model.label}, {type(traj.control).__name__}")
-
-
-def plot_phase_portraits(curves: Curves, path: str | os.PathLike[str], title: str = "") -> Path:
-    """Phase portraits ``φ̇`` over ``φ`` of several trajectories in one panel (thesis Figure 7.2 style)."""
-    return plot_panels([Panel(title, curves, "phase")], path, columns=1)
-
-
-def plot_time_series(
-    curves: Curves, name: str, path: str | os.PathLike[str], title: str = "", t_max: float | None = None
-) -> Path:
-    """One state or output of several trajectories over time (thesis Figure 7.3 style for ``Ft``)."""
-    return plot_panels([Panel(title, curves, name, t_max)], path, columns=1)

@@ -1,4 +1,4 @@
-"""``kneeocp simulate`` (one forward simulation) and ``kneeocp reproduce`` (the thesis' Chapter VII)."""
+"""``kneeocp simulate``: one forward simulation of a model, or of a thesis run, printed and written to files."""
 
 from __future__ import annotations
 
@@ -10,23 +10,22 @@ import numpy as np
 
 from dynamics import Burst, Control, KneeModel, KneeParameters, Passive, Trajectory, simulate
 
-from .cli_common import CliError, apply_initial, parse_initial, parse_model, parse_sets, write_csv, write_json
-from .plots import plot_trajectory
-from .reproduce import DEFAULT_OUT, reproduce
-from .thesis_runs import ThesisRun, compare, get_run
+from ..files import write_columns, write_json
+from ..plots.trajectories import plot_trajectory
+from ..thesis import ThesisRun, compare, get_run
+from .arguments import MODEL_METAVAR, apply_initial, parse_initial, parse_model, parse_sets
+from .errors import CliError
 
-MODEL_METAVAR = "{complete,simplified-complete,reduced,minimal}"
 METHODS = ("cvodes", "LSODA", "BDF", "Radau")
 DEFAULT_METHOD = "cvodes"
-"""Integrator without ``--run``: ``dynamics.simulate``'s default (cvodes). LSODA can stall without end (step size
-frozen near 1e-9 s once ``Ft`` crosses 0 into compression: thesis runs 4, 6, 22 and ``--burst 0 0.1`` on the
-complete model); it stays selectable with ``--method``."""
+"""Integrator without ``--run``: ``dynamics.simulate``'s default. LSODA stays selectable with ``--method``; it can
+stall without end when ``Ft`` crosses 0 into compression (docs/decisions-problems.md)."""
 DEFAULT_BURST = (0.0, 0.2)
 DEFAULT_T_FINAL = 3.0
 
 
 def register(subparsers: Any) -> None:
-    """Add ``simulate`` and ``reproduce`` to the ``kneeocp`` parser."""
+    """Add ``simulate`` to the ``kneeocp`` parser."""
     sp = subparsers.add_parser(
         "simulate",
         help="simulate one model under a neural burst or passively",
@@ -51,11 +50,6 @@ def register(subparsers: Any) -> None:
     sp.add_argument("--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]')")
     sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time")
     sp.set_defaults(handler=run_simulate)
-
-    rp = subparsers.add_parser("reproduce", help="simulate the thesis' Chapter VII runs and compare with its tables")
-    rp.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR", help=f"figures and JSON (default {DEFAULT_OUT})")
-    rp.add_argument("--no-figures", action="store_true", help="print the tables only")
-    rp.set_defaults(handler=run_reproduce)
 
 
 def _model_and_run(args: argparse.Namespace) -> tuple[KneeModel, ThesisRun | None]:
@@ -160,14 +154,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(f"  wrote {write_json(args.json, summary)}")
     if args.csv:
-        print(f"  wrote {write_csv(args.csv, traj.columns())}")
+        print(f"  wrote {write_columns(args.csv, traj.columns())}")
     if args.plot:
         print(f"  wrote {plot_trajectory(traj, args.plot)}")
     return 0
-
-
-def run_reproduce(args: argparse.Namespace) -> int:
-    """Handler of ``kneeocp reproduce``: 0 if every run simulated and every target run is within the bar, else 1."""
-    results = reproduce(args.out, figures=not args.no_figures)
-    bad = [r["run"] for r in results if r["error"] or (r["target"] and any(x["passes"] is False for x in r["rows"]))]
-    return 1 if bad else 0

@@ -2,7 +2,7 @@
 
 A subcommand module (or any object) has ``register(subparsers)``, which adds its parsers and sets
 ``handler=fn`` with ``fn(args) -> int`` as their default. To add commands, append the module to :data:`COMMANDS`.
-Bad input — a :class:`~problems.cli_common.CliError`, an argparse error, or a ``ValueError``/``KeyError`` from the
+Bad input — a :class:`~problems.cli.errors.CliError`, an argparse error, or a ``ValueError``/``KeyError`` from the
 library — is printed as one line ``kneeocp: error: ...`` on stderr with exit status 2, never as a traceback.
 """
 
@@ -15,8 +15,8 @@ from typing import Any, NoReturn, Protocol
 
 from dynamics import SimulationFailed
 
-from . import cli_simulate, cli_solve, cli_studies
-from .cli_common import CliError
+from . import replay, reproduce, simulate, solve, studies
+from .errors import CliError
 
 PROG = "kneeocp"
 
@@ -27,9 +27,8 @@ class Command(Protocol):
     def register(self, subparsers: Any) -> None: ...
 
 
-COMMANDS: list[Command] = [cli_simulate, cli_solve, cli_studies]
-"""Subcommand modules in help order: simulate, reproduce (cli_simulate); solve, replay (cli_solve); compare,
-convergence, sweep (cli_studies)."""
+COMMANDS: list[Command] = [simulate, reproduce, solve, replay, studies]
+"""Subcommand modules in help order: simulate, reproduce, solve, replay, then compare, convergence, sweep (studies)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -72,7 +71,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,41 +1,28 @@
-"""Helpers shared by the ``kneeocp`` subcommands: parsing model, parameter and state arguments, writing files.
+"""Values of the ``kneeocp`` arguments: model names (from ``dynamics.MODELS``), parameter changes, initial states.
 
-Every parsing error is a :class:`CliError` whose one-line message names the option and the field that is wrong;
-``problems.cli.main`` prints it as ``kneeocp: error: ...`` and exits with status 2.
+Every parsing error is a :class:`~problems.cli.errors.CliError` whose one-line message names the option and the
+field that is wrong; :func:`problems.cli.main` prints it as ``kneeocp: error: ...`` and exits with status 2.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
-import os
-from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
-from typing import Any
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
 from dynamics import MODELS, KneeModel, KneeParameters, get_model
-from ocp.atomic import write_text_atomic
 
-MODEL_NAMES: tuple[str, ...] = tuple(k.replace("_", "-") for k in MODELS)
-"""The CLI's spelling of the models: complete, simplified-complete, reduced, minimal."""
+from .errors import CliError
+
+MODEL_CHOICES: tuple[str, ...] = tuple(name.replace("_", "-") for name in MODELS)
+"""The models of ``dynamics.MODELS`` in the CLI's spelling (hyphens: ``simplified-complete``)."""
+
+MODEL_METAVAR = "{" + ",".join(MODEL_CHOICES) + "}"
+"""How ``--model`` shows its choices where it also accepts the underscore spelling (``simulate``)."""
 
 OFF_WORDS = frozenset({"inf", "+inf", "infinity", "none", "off"})
 """Values of ``--set rho=...`` that switch series modulation off (``rho = inf``)."""
-
-
-class CliError(Exception):
-    """Bad command-line input; the message is one line naming what is wrong."""
-
-    def __init__(self, message: str) -> None:
-        super().__init__(" ".join(str(message).split()))
-
-    @property
-    def message(self) -> str:
-        return str(self.args[0])
 
 
 def _message(exc: BaseException) -> str:
@@ -114,38 +101,3 @@ def apply_initial(model: KneeModel, x0: np.ndarray, values: Mapping[str, float])
     for name, value in values.items():
         x[model.index(name)] = value
     return x
-
-
-def _jsonable(value: Any) -> Any:
-    """Numpy scalars and arrays to Python; non-finite floats to ``null`` (strict JSON has no NaN/inf)."""
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> Path:
-    """Write ``data`` as strict, indented JSON, atomically (non-finite numbers become ``null``)."""
-    text = json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
-    return write_text_atomic(path, text)
-
-
-def write_csv(path: str | os.PathLike[str], columns: Mapping[str, tuple[str, Sequence[float] | np.ndarray]]) -> Path:
-    """Write columns ``name -> (unit, values)`` as CSV with header ``name [unit]``, atomically."""
-    arrays = {name: np.asarray(values, dtype=float).ravel() for name, (_, values) in columns.items()}
-    lengths = {a.size for a in arrays.values()}
-    if len(lengths) > 1:
-        raise ValueError(f"write_csv: columns differ in length: { {k: a.size for k, a in arrays.items()} }")
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow([f"{name} [{unit}]" for name, (unit, _) in columns.items()])
-    for row in zip(*arrays.values(), strict=True):
-        writer.writerow([repr(float(v)) for v in row])
-    return write_text_atomic(path, buf.getvalue())

@@ -23,14 +23,13 @@ and these runs have no table values:
 * 30 — simplified complete, ``ρ = 1.0``, active, compared with run 22 (Figure 7.18 a, b: "22, 30");
 * 31 — simplified complete, ``ρ = 0.2``, active, compared with run 24 (Figure 7.18 c, d: "24, 31").
 
-Every run uses ``dynamics.simulate``'s default integrator (cvodes). :data:`STALL_METHOD` records why LSODA, the
-earlier default, is not used for runs 4, 6 and 22: it stalls on them.
+Every run uses ``dynamics.simulate``'s default integrator (cvodes); why not LSODA, the earlier default, is in
+docs/decisions-problems.md (it stalls on runs 4, 6 and 22).
 """
 
 from __future__ import annotations
 
 import inspect
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -48,12 +47,6 @@ SLACK_LM0 = 0.0959
 
 BURST = (0.0, 0.2)
 """The thesis' neural burst: ``n = 1`` for ``0 ≤ t ≤ 0.2`` s."""
-
-EXTENSION_TOLERANCE = 0.002
-"""Bar on the extension ``φmin`` [rad] (spec: 2 mrad)."""
-
-RELATIVE_TOLERANCE = 0.01
-"""Bar on Max V and Max Ft [-] (spec: 1 %)."""
 
 
 def _frozen(d: Mapping[str, float]) -> Mapping[str, float]:
@@ -81,8 +74,6 @@ class ThesisRun:
     target: bool = True
     compare_with: int | None = None
     note: str = ""
-    method: str | None = None
-    """Integrator for :func:`dynamics.simulate`; ``None``: its default (LSODA when these runs were measured)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "changes", _frozen(self.changes))
@@ -109,8 +100,8 @@ class ThesisRun:
 
     @property
     def integrator(self) -> str:
-        """The integrator this run uses: :attr:`method`, else :func:`dynamics.simulate`'s default."""
-        return self.method or default_method()
+        """The integrator this run uses: :func:`dynamics.simulate`'s default."""
+        return default_method()
 
     @property
     def initial_label(self) -> str:
@@ -133,17 +124,6 @@ class ThesisRun:
         return f"run {self.number}: {self.model_name}, {changes}, {self.input_label} {self.initial_label}"
 
 
-STALL_METHOD = "Radau"
-"""Integrator of the runs on which LSODA, :func:`dynamics.simulate`'s default, stalls (runs 4, 6, 22).
-
-Measured: each time just after ``Ft`` crosses 0 into compression (``Ft ≈ −1e-6 N``, where ``Kt`` jumps from
-``kti = 31140`` to ``kc = 5 N/m``) LSODA's step size freezes at 1e-9 to 2e-8 s, one evaluation per step (run 4 at
-t = 0.0989 s, run 6 at 1.405 s, run 22 at 0.760 s). BDF also fails on run 6 ("required step size is less than spacing
-between numbers" at 0.2258 s). Radau finishes every run. Run 4's Max Ft depends on the integrator (Radau 143.4 N, BDF
-145.6 N), as an erratic signal's would.
-"""
-
-
 def _passive(number: int, model: str, Ep: float, Bm: float | None, *vals: float, **kw: Any) -> ThesisRun:
     """Table 7.1 row: ``max φ̇, at, max Ft, at``."""
     changes = {"Ep": Ep} if Bm is None else {"Bm": Bm, "Ep": Ep}
@@ -163,17 +143,14 @@ def _c(Mm: float = 0.95, Bm: float = 257.1, Ep: float = 1.50) -> dict[str, float
 
 
 _RUN4 = "not a target (erratic, see spec): the muscle mass bounces on the tendon; Max Ft 192 N printed, ~143 N exact"
-_LSODA_STALLS: dict[str, Any] = {}
-"""Per-run integrator pins: none since cvodes is the default (Radau was pinned on runs 4, 6, 22 under LSODA)."""
-
 _RUNS: list[ThesisRun] = [
     # Table 7.1, passive (Ep = PASSIVE_EP = 0.70 unless changed).
     _passive(1, "complete", PASSIVE_EP, 257.1, 8.46, 0.1420, 71.86, 0.1366),
     _passive(2, "reduced", PASSIVE_EP, None, 9.42, 0.1601, 39.17, 0.3607),
     _passive(3, "minimal", PASSIVE_EP, 257.1, 8.47, 0.1391, 71.90, 0.1391),
-    _passive(4, "complete", PASSIVE_EP, 0.0, 9.43, 0.1490, 192.18, 0.3767, target=False, note=_RUN4, **_LSODA_STALLS),
+    _passive(4, "complete", PASSIVE_EP, 0.0, 9.43, 0.1490, 192.18, 0.3767, target=False, note=_RUN4),
     _passive(5, "minimal", PASSIVE_EP, 0.0, 9.42, 0.1601, 41.55, 0.3705),
-    _passive(6, "reduced", 0.94, None, 8.60, 0.1388, 21.45, 0.3837, **_LSODA_STALLS),
+    _passive(6, "reduced", 0.94, None, 8.60, 0.1388, 21.45, 0.3837),
     _passive(7, "complete", 0.47, 257.1, 9.24, 0.1503, 78.47, 0.1460),
     # Table 7.2, active burst.
     _active(8, "complete", _c(), "7.2", 0.069, 0.2449, 8.81, 1556),
@@ -191,7 +168,7 @@ _RUNS: list[ThesisRun] = [
     _active(20, "reduced", {"Ep": 1.75}, "7.2", 0.065, 0.2435, 8.82, 1577),
     _active(21, "reduced", {"Ep": 1.80}, "7.2", 0.072, 0.2446, 8.76, 1576),
     # Table 7.3, series modulation (Ep = 1.50).
-    _active(22, "complete", {**_c(), "rho": 1.0}, "7.3", 0.061, 0.2435, 8.63, 1846, **_LSODA_STALLS),
+    _active(22, "complete", {**_c(), "rho": 1.0}, "7.3", 0.061, 0.2435, 8.63, 1846),
     _active(23, "reduced", {"Ep": 1.50, "rho": 1.0}, "7.3", 0.031, 0.2399, 8.95, 1845),
     _active(24, "complete", {**_c(), "rho": 0.2}, "7.3", 0.057, 0.2423, 8.56, 2307),
     # Table 7.4 (numbers lost in the OCR): settings reconstructed from Section 7.4 and Figures 7.16-7.18.
@@ -227,74 +204,6 @@ def get_run(number: int) -> ThesisRun:
 def run_thesis(number: int, **simulate_options: Any) -> tuple[ThesisRun, Trajectory]:
     """Simulate thesis run ``number`` (options such as ``method=`` go to :func:`dynamics.simulate`)."""
     run = get_run(number)
-    if run.method is not None:
-        simulate_options.setdefault("method", run.method)
     p = run.params
     traj = simulate(run.model, p, run.control, run.duration, run.x0(p), **simulate_options)
     return run, traj
-
-
-def measure(traj: Trajectory) -> dict[str, float]:
-    """The tables' quantities from a trajectory, extrema from dense output.
-
-    ``max_speed`` is ``max |φ̇|`` (spec: reached while the leg extends in the active runs, falls in the passive),
-    ``extension`` the smallest ``φ``.
-    """
-    s = traj.summary()
-    return {
-        "max_speed": s["peak_angular_speed"],
-        "t_max_speed": s["t_peak_angular_speed"],
-        "max_Ft": s["peak_tendon_force"],
-        "t_max_Ft": s["t_peak_tendon_force"],
-        "extension": s["min_angle"],
-        "t_extension": s["t_min_angle"],
-        "final_angle": s["final_angle"],
-    }
-
-
-@dataclass(frozen=True)
-class Row:
-    """One quantity of a run: thesis value, ours, and the difference that the bar applies to.
-
-    ``kind`` is ``"rel"`` (``ours/thesis − 1``: Max V, Max Ft) or ``"abs"`` (``ours − thesis``: the extension in
-    rad, times in s). ``tolerance`` is the spec's bar, or ``None`` for the times, which are not a target (flat
-    maxima sampled by ``ode45`` may be up to about 10 ms off).
-    """
-
-    quantity: str
-    thesis: float
-    ours: float
-    diff: float
-    kind: Literal["rel", "abs"]
-    tolerance: float | None
-
-    @property
-    def passes(self) -> bool | None:
-        return None if self.tolerance is None else abs(self.diff) <= self.tolerance
-
-
-_TOLERANCE: dict[str, tuple[Literal["rel", "abs"], float | None]] = {
-    "max_speed": ("rel", RELATIVE_TOLERANCE),
-    "max_Ft": ("rel", RELATIVE_TOLERANCE),
-    "extension": ("abs", EXTENSION_TOLERANCE),
-    "t_max_speed": ("abs", None),
-    "t_max_Ft": ("abs", None),
-    "t_extension": ("abs", None),
-}
-
-
-def compare(run: ThesisRun, trajectory: Trajectory) -> list[Row]:
-    """Rows ``(quantity, thesis, ours, diff)`` in the table's column order; empty for runs without values."""
-    ours = measure(trajectory)
-    rows = []
-    for quantity, thesis in run.values.items():
-        kind, tol = _TOLERANCE[quantity]
-        value = ours[quantity]
-        diff = value / thesis - 1.0 if kind == "rel" else value - thesis
-        rows.append(Row(quantity, float(thesis), value, diff, kind, tol if run.target else None))
-    return rows
-
-
-def rest_angle_error(trajectory: Trajectory) -> float:
-    """``φ(t_final) − π/2`` [rad]: how far from hanging straight down the leg ends."""
-    return float(trajectory.states["phi"][-1] - math.pi / 2)

@@ -1,0 +1,31 @@
+"""``kneeocp replay FILE``: a saved solution replayed on the exact model and reported as ``solve`` reports it."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ocp import Solution, SolutionFileError
+
+from .errors import CliError
+from .solution_report import finish
+
+
+def register(subparsers: Any) -> None:
+    """Add ``replay`` to the ``kneeocp`` parser."""
+    rp = subparsers.add_parser("replay", help="replay a saved solution on the exact model")
+    rp.add_argument("file")
+    rp.add_argument("--json", metavar="FILE")
+    rp.add_argument("--plot", metavar="FILE")
+    rp.set_defaults(handler=_replay)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    try:
+        solution = Solution.load(args.file)
+    except FileNotFoundError:
+        raise CliError(f"no such file: {args.file}") from None
+    except SolutionFileError as exc:
+        raise CliError(str(exc)) from None
+    args.save = None
+    return finish(args, solution)

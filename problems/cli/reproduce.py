@@ -1,0 +1,23 @@
+"""``kneeocp reproduce``: the thesis' Chapter VII runs simulated and compared with its tables."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..thesis.reproduction import DEFAULT_OUT, reproduce
+
+
+def register(subparsers: Any) -> None:
+    """Add ``reproduce`` to the ``kneeocp`` parser."""
+    rp = subparsers.add_parser("reproduce", help="simulate the thesis' Chapter VII runs and compare with its tables")
+    rp.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR", help=f"figures and JSON (default {DEFAULT_OUT})")
+    rp.add_argument("--no-figures", action="store_true", help="print the tables only")
+    rp.set_defaults(handler=run_reproduce)
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    """Handler of ``kneeocp reproduce``: 0 if every run simulated and every target run is within the bar, else 1."""
+    results = reproduce(args.out, figures=not args.no_figures)
+    bad = [r["run"] for r in results if r["error"] or (r["target"] and any(x["passes"] is False for x in r["rows"]))]
+    return 1 if bad else 0

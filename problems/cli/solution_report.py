@@ -1,0 +1,61 @@
+"""What ``solve`` and ``replay`` print and write of a solution: its summary lines, the file, the JSON, the plot."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ocp import Solution, SolveFailed, replay
+from ocp.multistart import MultiStartResult
+
+from ..files import write_json
+from ..plots.solutions import plot_solution
+from ..summary import solution_summary
+
+
+def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] | None = None) -> int:
+    """Replay ``solution``, print its summary, and write ``--save``, ``--json`` and ``--plot`` when asked."""
+    report = replay(solution)
+    summary = solution_summary(solution, report)
+    if extra:
+        summary.update(extra)
+    rs = summary["replay"]
+    print(
+        f"{summary['problem']} on {summary['model']}: {summary['status']} after {summary['iterations']} iterations "
+        f"in {summary['solve_seconds']:.2f} s (build {summary['build_seconds']:.2f} s)\n"
+        f"  objective {summary['objective']:.6g} ({summary['objective_description']}), "
+        f"T = {summary['final_time']:.6f} s, "
+        f"peak Ft {summary['peak_tendon_force']:.1f} N at {summary['t_peak_tendon_force']:.4f} s\n"
+        f"  constraint violation {summary['max_constraint_violation']:.1e}, min phi {summary['min_angle']:.2e} rad\n"
+        f"  replay (exact model): phi(T) {rs['final_angle']:.2e} rad (error {rs['final_angle_error']:.2e}), "
+        f"max |dphi| {rs['max_angle_error']:.2e} rad, rms {rs['rms_angle_error']:.2e} rad, "
+        f"min phi {rs['min_angle']:.2e} rad"
+    )
+    if solution.phi_backoff > 0:
+        print(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
+    if args.save:
+        solution.save(args.save)
+        print(f"  saved {args.save}")
+    if args.json:
+        write_json(args.json, summary)
+    if args.plot:
+        plot_solution(solution, report, args.plot)
+        print(f"  plot {args.plot}")
+    return 0
+
+
+def failed(exc: SolveFailed) -> int:
+    """Print a failed solve's status and message on stderr; exit status 1."""
+    print(f"kneeocp: solve failed: {exc.status}: {exc}", file=sys.stderr)
+    return 1
+
+
+def report_multistart(result: MultiStartResult) -> dict[str, Any]:
+    """Print the multi-start's one line (starts converged, objective range, best guess); return its record."""
+    ms = result.summary()
+    print(
+        f"multi-start: {ms['converged']}/{ms['starts']} converged, objective {ms['objective_min']:.6g} to "
+        f"{ms['objective_max']:.6g}; best from {result.best.guess}"
+    )
+    return ms

@@ -1,0 +1,111 @@
+"""The problem registry: each problem the CLI and the studies solve, by its CLI name, with how it is solved.
+
+An entry says how to build the problem (its factory), whether its objective is maximised, the mesh grading it is
+solved on, and its default initial guesses; :func:`guesses` adds the multi-start's alternatives. ``kneeocp solve``,
+``compare``, ``convergence`` and ``sweep`` all read it, so a new problem is one entry here and its factory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from dynamics import Burst, KneeParameters, PiecewiseConstant
+from ocp import OcpProblem
+
+from .max_force import VARIANTS, guess_controls, max_tendon_force
+from .min_time import min_time_extension
+
+ALTERNATIVE_BURSTS = (0.15, 0.3, 0.1, 0.25, 0.2)
+"""Burst lengths [s] of the multi-start's first alternatives, tried in this order after a problem's own guesses."""
+
+
+@dataclass(frozen=True)
+class ProblemEntry:
+    """One registered problem: its factory, the sense of its objective, its mesh grading and default guesses.
+
+    ``build(model, params, variant, t_final)`` returns the :class:`~ocp.OcpProblem`; ``grading(variant)`` is the
+    first/last interval length ratio of its mesh; ``first_guesses(variant)`` the guesses a default solve tries;
+    ``always_multistart`` says that even one start is reported as a multi-start (max-force always was).
+    """
+
+    name: str
+    variants: tuple[str, ...]
+    maximize: bool
+    objective_label: str
+    build: Callable[[str, KneeParameters, str, float | None], OcpProblem]
+    grading: Callable[[str], float]
+    first_guesses: Callable[[str], list[Any]]
+    always_multistart: bool
+
+    def default_starts(self, variant: str) -> int:
+        """The number of starts of a default solve: every one of :attr:`first_guesses`."""
+        return len(self.first_guesses(variant))
+
+
+def _min_time(model: str, params: KneeParameters, variant: str, t_final: float | None) -> OcpProblem:
+    return min_time_extension(model, params)
+
+
+def _max_force(model: str, params: KneeParameters, variant: str, t_final: float | None) -> OcpProblem:
+    return max_tendon_force(model, params, variant=variant, t_final=t_final)
+
+
+PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
+    {
+        "min-time": ProblemEntry(
+            name="min-time",
+            variants=(),
+            maximize=False,
+            objective_label="T [s]",
+            build=_min_time,
+            grading=lambda variant: 1.0,
+            first_guesses=lambda variant: ["simulation"],
+            always_multistart=False,
+        ),
+        "max-force": ProblemEntry(
+            name="max-force",
+            variants=VARIANTS,
+            maximize=True,
+            objective_label="objective",
+            build=_max_force,
+            grading=lambda variant: 1.0 if variant == "impulse" else 10.0,
+            first_guesses=lambda variant: list(guess_controls(variant)),
+            always_multistart=True,
+        ),
+    }
+)
+"""Every problem by its CLI name."""
+
+
+def get_problem(name: str) -> ProblemEntry:
+    """The entry called ``name``; ``ValueError`` naming the registered problems otherwise."""
+    if name not in PROBLEMS:
+        raise ValueError(f"problem must be one of {', '.join(PROBLEMS)}, got {name!r}")
+    return PROBLEMS[name]
+
+
+def guesses(entry: ProblemEntry, variant: str, starts: int, seed: int, problem: OcpProblem) -> list[Any]:
+    """Exactly ``starts`` guesses: the problem's own first, then bursts of :data:`ALTERNATIVE_BURSTS`, the linear
+    guess, and random piecewise-constant inputs drawn with ``seed``."""
+    if starts < 1:
+        raise ValueError(f"starts must be >= 1, got {starts}")
+    first = entry.first_guesses(variant)
+    if starts <= len(first):
+        return first[:starts]
+    rng = np.random.default_rng(seed)
+    extra: list[Any] = []
+    while len(first) + len(extra) < starts:
+        i = len(extra)
+        if i < len(ALTERNATIVE_BURSTS):
+            extra.append(Burst(0.0, ALTERNATIVE_BURSTS[i]))
+        elif i == len(ALTERNATIVE_BURSTS):
+            extra.append("linear")
+        else:
+            t = np.linspace(0.0, problem.time_guess(), 11)
+            extra.append(PiecewiseConstant(t, rng.uniform(0.0, 1.0, 10)))
+    return first + extra
