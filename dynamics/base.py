@@ -218,7 +218,9 @@ def ode_function(model: Model, smoothing: Smoothing | None = None) -> ca.Functio
     """``casadi.Function`` ``(x, u, p) -> xdot`` of a model; ``p`` is the parameters' ``vector()``."""
     x, u, pv, p = _symbols(model)
     xdot, _ = model.evaluate(x, u, p, smoothing)
-    return ca.Function(f"{model.name}_ode_{_tag(smoothing)}", [x, u, pv], [ca.vertcat(*xdot)], ["x", "u", "p"], ["xdot"])
+    return ca.Function(
+        f"{model.name}_ode_{_tag(smoothing)}", [x, u, pv], [ca.vertcat(*xdot)], ["x", "u", "p"], ["xdot"]
+    )
 
 
 @functools.cache

@@ -15,7 +15,8 @@ class Minimal(KneeModel):
 
     ``lm = l0 + rp·φ − lts``, ``l̇m = rp·φ̇``, ``Ft = max(0, Fact + Fp + Fd)``, ``J·φ̈ = G − rp·Ft + Mp + Md``.
     Series modulation does not exist here (``rho`` must stay off). ``Kt`` is reported as ``Kt(Ft)`` for
-    comparison only; the tendon length is the constant ``lts`` (no ``lt`` output). Smoothed, ``max(0, ·)`` becomes a smooth ramp of width ``Smoothing.force``.
+    comparison only; the tendon length is the constant ``lts`` (no ``lt`` output).
+    Smoothed, ``max(0, ·)`` becomes a smooth ramp of width ``Smoothing.force``.
     """
 
     name = "minimal"

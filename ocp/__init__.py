@@ -49,6 +49,7 @@ __all__ = [
     "SolutionFileError",
     "SolveFailed",
     "Stage",
+    "Transcription",
     "Trapezoidal",
     "UniformMesh",
     "WarmStart",

@@ -18,12 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from dynamics import AnyInputs, Burst, Control, Inputs, SimulationFailed, Trajectory, as_inputs, simulate
+from dynamics import AnyInputs, Burst, Control, Inputs, SimulationFailed, Trajectory, simulate
 
 from .collocation import Transcription
 from .problem import FreeTime, OcpProblem
 from .solution import Solution
-
 
 REACH_TOL = 1e-4
 """[rad] A target angle that no full-activation burst of up to 0.6 s brings the leg within this of is
@@ -104,7 +103,9 @@ class WarmStart(GuessSpec):
         sol = self.solution
         control, T = sol.control_function(), sol.t_final
         try:
-            traj = simulate(problem.model, problem.params, control, T, problem.initial_state(), smoothing=problem.smoothing)
+            traj = simulate(
+                problem.model, problem.params, control, T, problem.initial_state(), smoothing=problem.smoothing
+            )
         except SimulationFailed:
             return None
         return GuessRun(traj, control, T, "warm start")
@@ -157,7 +158,9 @@ def guess_run(prob: OcpProblem, control: AnyInputs = None) -> GuessRun:
         target = prob.terminal["phi"]
 
         def reach(t_off: float) -> tuple[float, float, Trajectory]:
-            traj = simulate(model, p, {first: Burst(0.0, t_off)}, min(horizon, t_off + 0.15), x0, smoothing=s, rtol=1e-6)
+            traj = simulate(
+                model, p, {first: Burst(0.0, t_off)}, min(horizon, t_off + 0.15), x0, smoothing=s, rtol=1e-6
+            )
             phi_min, t_min = traj.extremum("phi", "min")
             return phi_min, t_min, traj
 

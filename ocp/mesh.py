@@ -43,7 +43,7 @@ class MeshKind(abc.ABC):
         """Interval lengths as fractions of ``T`` (sum 1), without a trajectory (uniform unless the kind says)."""
         return np.full(n_intervals, 1.0 / n_intervals)
 
-    def check(self, n_intervals: int) -> None:
+    def check(self, n_intervals: int) -> None:  # noqa: B027 (a no-op unless the kind has a fixed size)
         """Raise ``ValueError`` if the kind cannot make ``n_intervals`` intervals."""
 
     def describe(self) -> dict[str, Any]:
@@ -147,6 +147,7 @@ class MeshLayout:
 
     def describe(self) -> dict[str, Any]:
         return {"fractions": list(self.fractions), "input_scaling": self.input_scaling}
+
 
 UNIFORM_SHARE = 0.3
 """Share of the density that is uniform (the floor that keeps slow arcs resolved)."""

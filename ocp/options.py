@@ -137,7 +137,9 @@ class CollocationOptions:
         if not isinstance(self.scheme, Scheme):
             raise TypeError(f"CollocationOptions.scheme must be a Scheme or a scheme's name, got {self.scheme!r}")
         if not isinstance(self.mesh, MESH_KINDS):
-            raise TypeError(f"CollocationOptions.mesh must be a mesh kind ({', '.join(k.__name__ for k in MESH_KINDS)})")
+            raise TypeError(
+                f"CollocationOptions.mesh must be a mesh kind ({', '.join(k.__name__ for k in MESH_KINDS)})"
+            )
         self.mesh.check(self.n_intervals)
         if not (math.isfinite(self.control_regularization) and self.control_regularization >= 0):
             raise ValueError(

@@ -289,7 +289,8 @@ class Solution:
         fmt = meta.get("format") if isinstance(meta, dict) else None
         if fmt not in FORMATS_READ:
             raise SolutionFileError(
-                f"{path}: not a kneeocp solution file this version reads (format {fmt!r}; reads {', '.join(FORMATS_READ)})"
+                f"{path}: not a kneeocp solution file this version reads "
+                f"(format {fmt!r}; it reads {', '.join(FORMATS_READ)})"
             )
         if fmt == "kneeocp-solution/1":
             meta, arrays = _upgrade_format_1(meta, arrays)

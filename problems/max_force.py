@@ -84,4 +84,4 @@ def guess_controls(variant: str) -> list[Control]:
 def solve_max_force(problem: OcpProblem, options: CollocationOptions | None = None) -> MultiStartResult:
     """Solve a :func:`max_tendon_force` problem from every guess of :func:`guess_controls`; keep the best."""
     variant = problem.name.removeprefix("max-force-")
-    return solve_multistart(problem, options, list(guess_controls(variant)), maximize=True)
+    return solve_multistart(problem, options, list(guess_controls(variant)))

@@ -35,7 +35,6 @@ class ProblemEntry:
 
     name: str
     variants: tuple[str, ...]
-    maximize: bool
     objective_label: str
     build: Callable[[str, KneeParameters, str, float | None], OcpProblem]
     grading: Callable[[str], float]
@@ -60,7 +59,6 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
         "min-time": ProblemEntry(
             name="min-time",
             variants=(),
-            maximize=False,
             objective_label="T [s]",
             build=_min_time,
             grading=lambda variant: 1.0,
@@ -70,7 +68,6 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
         "max-force": ProblemEntry(
             name="max-force",
             variants=VARIANTS,
-            maximize=True,
             objective_label="objective",
             build=_max_force,
             grading=lambda variant: 1.0 if variant == "impulse" else 10.0,

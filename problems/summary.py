@@ -16,16 +16,14 @@ def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[st
     out: dict[str, Any] = {
         "problem": solution.problem.name,
         "model": solution.model.name,
-        "scheme": solution.options.scheme,
-        "degree": solution.options.degree if solution.options.scheme == "lgr" else None,
+        "scheme": solution.options.scheme.name,
+        "degree": solution.options.scheme.describe().get("degree"),
         "nodes": solution.n_intervals,
-        "mesh_grading": solution.options.mesh_grading,
-        "mesh": "adapted"
-        if solution.options.mesh is not None
-        else ("uniform" if solution.options.mesh_grading == 1.0 else "graded"),
-        "shortest_interval_s": float(min(solution.options.mesh_fractions()) * solution.t_final),
-        "longest_interval_s": float(max(solution.options.mesh_fractions()) * solution.t_final),
-        "hessian": solution.options.hessian,
+        "mesh_grading": solution.options.mesh.describe().get("ratio", 1.0),
+        "mesh": solution.options.mesh.kind,
+        "shortest_interval_s": float(min(solution.mesh.fractions) * solution.t_final),
+        "longest_interval_s": float(max(solution.mesh.fractions) * solution.t_final),
+        "hessian": solution.options.ipopt.hessian,
         **solution.record(),  # IPOPT's record: status, iterations, objective, seconds, violation, back-off, ...
         "objective_description": solution.problem.objective.describe(),
         "peak_tendon_force": peak,

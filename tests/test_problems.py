@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from dynamics import Burst, KneeParameters, get_model, simulate
-from ocp import CollocationOptions, replay, solve
+from ocp import CollocationOptions, GradedMesh, IpoptSettings, replay, solve
 from problems.max_force import guess_controls, max_tendon_force
 from problems.min_time import min_time_extension
 
-OPTIONS = CollocationOptions(n_intervals=100, print_level=0)
+OPTIONS = CollocationOptions(n_intervals=100, ipopt=IpoptSettings(print_level=0))
 
 # model -> (replay |phi(T)| bound [rad], measured; T range [s])
 MIN_TIME = {
@@ -40,7 +40,7 @@ def test_min_time_converges_within_constraints(min_time_solution):
     assert sol.iterations < 300
     phi = sol.x_points[sol.model.index("phi")]
     assert phi.min() >= -1e-6, "phi >= 0 at every collocation point"
-    assert sol.n.min() >= 0.0 and sol.n.max() <= 1.0
+    assert sol.u.min() >= 0.0 and sol.u.max() <= 1.0
     lo, hi = MIN_TIME[model][2]
     assert lo < sol.t_final < hi
     # phi(T) = 0, or the guard's back-off (complete model: 1.2e-5 rad, twice the unguarded replay's overshoot)
@@ -62,8 +62,8 @@ def test_min_time_replay_lands(min_time_solution):
 def test_min_time_control_is_bang_bang(min_time_solution):
     # full activation first, then off to brake: the first 80 % of the intervals are on, the last 3 off
     _, sol, _ = min_time_solution
-    assert np.mean(sol.n[:80]) > 0.97
-    assert np.all(sol.n[-3:] < 0.05)
+    assert np.mean(sol.inputs["n"][:80]) > 0.97
+    assert np.all(sol.inputs["n"][-3:] < 0.05)
 
 
 def test_unreachable_target_is_a_clear_error():
@@ -92,7 +92,7 @@ def _burst_reference(model: str, horizon: float = 0.3):
 def test_max_force_extension_at_least_the_burst(model):
     # the burst is feasible and only extends until it stops, so its peak bounds the optimum from below
     problem = max_tendon_force(model, variant="extension")
-    sol = solve(problem, CollocationOptions(n_intervals=60, print_level=0, mesh_grading=10.0))
+    sol = solve(problem, CollocationOptions(n_intervals=60, mesh=GradedMesh(10.0), ipopt=IpoptSettings(print_level=0)))
     burst_peak, _ = _burst_reference(model)
     assert sol.objective >= burst_peak - 2.0 - 1e-3 * burst_peak  # tie-break term <= 1 N, mesh 0.1 %
     assert sol.output("phi_dot", sol.dense_times()).max() < 1e-3
@@ -103,7 +103,7 @@ def test_max_force_extension_at_least_the_burst(model):
 def test_max_force_peak_uses_an_eccentric_contraction():
     # minimal model: the best optimum lets the leg fall back and activates while the muscle lengthens
     problem = max_tendon_force("minimal", variant="peak")
-    opts = CollocationOptions(n_intervals=60, print_level=0, mesh_grading=10.0)
+    opts = CollocationOptions(n_intervals=60, mesh=GradedMesh(10.0), ipopt=IpoptSettings(print_level=0))
     sol = solve(problem, opts, guess_controls("peak")[1])
     burst_peak, _ = _burst_reference("minimal")
     assert sol.objective > burst_peak + 2000.0  # measured 5440 N vs 2189 N
@@ -114,7 +114,7 @@ def test_max_force_peak_uses_an_eccentric_contraction():
 @pytest.mark.slow
 def test_max_force_impulse_at_least_the_burst():
     problem = max_tendon_force("minimal", variant="impulse")
-    sol = solve(problem, CollocationOptions(n_intervals=60, print_level=0))
+    sol = solve(problem, CollocationOptions(n_intervals=60, ipopt=IpoptSettings(print_level=0)))
     _, burst_impulse = _burst_reference("minimal")
     assert sol.objective >= burst_impulse  # measured 204.7 N*s vs 149.0 N*s
     assert sol.t_final == pytest.approx(0.3)

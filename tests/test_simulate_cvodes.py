@@ -77,7 +77,9 @@ def test_piecewise_linear_input_is_integrated_by_cvodes() -> None:
     cv = simulate(model, control=ramp, t_final=0.6)
     ref = simulate(model, control=ramp, t_final=0.6, method="LSODA")
     assert cv.method == "cvodes"
-    np.testing.assert_allclose(cv.inputs["n"][cv.t <= 0.3], np.interp(cv.t[cv.t <= 0.3], ramp.t, ramp.values), atol=1e-12)
+    np.testing.assert_allclose(
+        cv.inputs["n"][cv.t <= 0.3], np.interp(cv.t[cv.t <= 0.3], ramp.t, ramp.values), atol=1e-12
+    )
     assert cv.extremum("phi", "min")[0] == pytest.approx(ref.extremum("phi", "min")[0], abs=1e-6)
 
 

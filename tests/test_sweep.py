@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from dynamics import KneeParameters
-from ocp import solve
+from ocp import AdaptedMesh, UniformMesh, solve
 from ocp.solve import SUCCESS
 from problems.studies.grid import parse_vary
 from problems.studies.spec import StudySpec, solve_spec
@@ -119,7 +119,7 @@ def test_dask_run_equals_local_run(local_rows, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("adapt", [False, True])
 def test_warm_and_cold_starts_agree(adapt):
-    options = replace(SPEC.options(), adapt_mesh=adapt)
+    options = replace(SPEC.options(), mesh=AdaptedMesh() if adapt else UniformMesh())
     neighbour = solve(SPEC.build("minimal", KneeParameters(Bm=250.0)), options)
     problem = SPEC.build("minimal", KneeParameters(Bm=300.0))
     cold = solve(problem, options)
@@ -128,7 +128,7 @@ def test_warm_and_cold_starts_agree(adapt):
     if not adapt:  # the same mesh: the same optimum to IPOPT's tolerance
         assert warm.objective == pytest.approx(cold.objective, rel=1e-6)
     else:  # each mesh adapted to its own guess (measured 5.5e-5 apart at N = 30): the discretisation error
-        assert warm.options.mesh != cold.options.mesh
+        assert warm.mesh != cold.mesh
         assert warm.objective == pytest.approx(cold.objective, rel=3e-4)
 
 

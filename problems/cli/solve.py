@@ -75,7 +75,7 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
         if starts == 1 and not entry.always_multistart:
             return finish(args, solve(problem, options))
         tries = guesses(entry, variant, starts, args.seed, problem)
-        result = solve_multistart(problem, options, tries, maximize=entry.maximize)
+        result = solve_multistart(problem, options, tries)
     except SolveFailed as exc:
         return failed(exc)
     except ValueError as exc:

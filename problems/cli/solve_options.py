@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from ocp import CollocationOptions
-from ocp.options import SCHEMES
+from ocp import SCHEMES, AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, UniformMesh, scheme_from_name
+from ocp.mesh import MeshKind
 
 from ..max_force import VARIANTS
 from ..registry import PROBLEMS
@@ -70,9 +70,9 @@ def nodes_option() -> argparse.ArgumentParser:
 
 
 def scheme_option() -> argparse.ArgumentParser:
-    """``--scheme``, one of ``ocp.options.SCHEMES``."""
+    """``--scheme``, one of ``ocp.SCHEMES`` (the scheme registry)."""
     p = _parent()
-    p.add_argument("--scheme", default="lgr", choices=SCHEMES)
+    p.add_argument("--scheme", default="lgr", choices=list(SCHEMES))
     return p
 
 
@@ -107,18 +107,20 @@ def check_t_final(args: argparse.Namespace) -> None:
 def collocation_options(args: argparse.Namespace, grading: float) -> CollocationOptions:
     """``kneeocp solve``'s options; ``grading`` is the problem's mesh grading unless ``--grading`` is given."""
     try:
+        ratio = grading if args.grading is None else args.grading
+        if ratio != 1.0:
+            mesh: MeshKind = GradedMesh(ratio)
+        else:
+            mesh = UniformMesh() if args.uniform_mesh else AdaptedMesh()
         return CollocationOptions(
             n_intervals=args.nodes,
-            scheme=args.scheme,
-            degree=args.degree,
-            hessian=args.hessian,
-            tol=args.tol,
-            max_iter=args.max_iter,
-            print_level=0 if args.quiet else 5,
-            mesh_grading=grading if args.grading is None else args.grading,
-            adapt_mesh=not args.uniform_mesh,
+            scheme=scheme_from_name(args.scheme, args.degree),
+            mesh=mesh,
             continuation=not args.no_continuation,
             guard_hyperextension=not args.no_guard,
+            ipopt=IpoptSettings(
+                hessian=args.hessian, tol=args.tol, max_iter=args.max_iter, print_level=0 if args.quiet else 5
+            ),
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None

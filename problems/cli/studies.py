@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ocp.options import SCHEMES
+from ocp import SCHEMES
 
 from ..files import write_study_json, write_table
 from ..plots.solutions import plot_comparison

@@ -21,7 +21,7 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
     fig = Figure(figsize=(8, 11))
     axes = fig.subplots(5, 1, sharex=True)
     title = (
-        f"{solution.problem.name} · {solution.model.label} · {solution.options.scheme} N={solution.n_intervals}\n"
+        f"{solution.problem.name} · {solution.model.label} · {solution.options.scheme.name} N={solution.n_intervals}\n"
         f"T = {solution.t_final:.5f} s, objective {solution.objective:.6g}, {solution.status}, "
         f"{solution.iterations} iterations, {solution.wall_time_s:.2f} s"
     )
@@ -40,7 +40,8 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
     axes[0].axhline(0.0, color="k", lw=0.8)
     axes[0].legend(fontsize=8)
     ax = axes[2]
-    ax.step(solution.t, np.append(solution.n, solution.n[-1]), where="post", lw=2, label="n (neural input)")
+    for name, values in solution.inputs.items():
+        ax.step(solution.t, np.append(values, values[-1]), where="post", lw=2, label=f"{name} (neural input)")
     if "a" in solution.model.state_names:
         ax.plot(t, solution.output("a", t), lw=1.5, label="a (activation)")
     ax.set_ylabel("n, a [-]")
@@ -65,7 +66,8 @@ def plot_comparison(solutions: Sequence[tuple[str, Solution]], path: str | Path)
     for label, sol in solutions:
         t = sol.dense_times()
         axes[0, 0].plot(t, sol.output("phi", t), label=label)
-        axes[0, 1].step(sol.t, np.append(sol.n, sol.n[-1]), where="post", label=label)
+        n = sol.inputs["n"]
+        axes[0, 1].step(sol.t, np.append(n, n[-1]), where="post", label=label)
         axes[1, 0].plot(t, sol.output("Ft", t), label=label)
         axes[1, 1].plot(sol.output("phi", t), sol.output("phi_dot", t), label=label)
     for ax, (xl, yl) in zip(
@@ -77,4 +79,34 @@ def plot_comparison(solutions: Sequence[tuple[str, Solution]], path: str | Path)
         ax.set_ylabel(yl)
         ax.grid(alpha=GRID_ALPHA)
     axes[0, 0].legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def plot_states_and_inputs(solution: Solution, report: ReplayReport | None, path: str | Path) -> Path:
+    """Any model's solution: one panel per state (the optimum, and its replay on the exact model drawn over it)
+    and one panel of every input, with units from the model."""
+    model = solution.model
+    t = solution.dense_times()
+    fig = Figure(figsize=(8, 2.2 * (model.n_states + 1) + 0.8))
+    axes = fig.subplots(model.n_states + 1, 1, sharex=True, squeeze=False)[:, 0]
+    fig.suptitle(
+        f"{solution.problem.name} · {model.label} · {solution.options.scheme.name} N={solution.n_intervals}: "
+        f"T = {solution.t_final:.5g} s, objective {solution.objective:.6g} ({solution.status})",
+        fontsize=10,
+    )
+    rep = report.trajectory if report is not None else None
+    for ax, name in zip(axes[:-1], model.state_names, strict=True):
+        ax.plot(t, solution.output(name, t), lw=2, label="optimum")
+        if rep is not None:
+            ax.plot(rep.t, rep[name], "--", lw=1.2, label="replay (exact model)")
+        ax.set_ylabel(f"{name} [{model.unit(name)}]")
+        ax.grid(alpha=GRID_ALPHA)
+    axes[0].legend(fontsize=8)
+    ax = axes[-1]
+    for style, (name, values) in zip(("-", "--", ":", "-."), solution.inputs.items(), strict=False):
+        ax.step(solution.t, np.append(values, values[-1]), style, where="post", lw=2, label=name)
+    ax.set_ylabel("inputs [" + ", ".join(model.unit(n) for n in model.input_names) + "]")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=GRID_ALPHA)
     return save_figure(fig, path)

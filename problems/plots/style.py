@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dynamics import OUTPUT_UNITS, STATE_UNITS
+from dynamics import UNITS
 
 LINE_STYLES = ("-", "--", ":", "-.")
 """Line styles of overlaid curves, in order."""
@@ -22,5 +22,5 @@ PANEL_DPI = 110
 
 def label(name: str) -> str:
     """Axis label with unit, e.g. ``"φ̇ [rad/s]"``."""
-    unit = STATE_UNITS.get(name, OUTPUT_UNITS.get(name, "-"))
+    unit = UNITS.get(name, "-")
     return f"{SYMBOLS.get(name, name)} [{unit}]"

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from dynamics import KneeParameters
-from ocp import CollocationOptions, OcpProblem, Solution
+from ocp import AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, OcpProblem, Solution, scheme_from_name
 from ocp.multistart import solve_multistart
 
 from ..registry import ProblemEntry, get_problem, guesses
@@ -45,13 +45,12 @@ class StudySpec:
         return self.entry.build(model, params, self.variant, self.t_final)
 
     def options(self) -> CollocationOptions:
+        grading = self.entry.grading(self.variant)
         return CollocationOptions(
             n_intervals=self.nodes,
-            scheme=self.scheme,
-            degree=self.degree,
-            hessian=self.hessian,
-            print_level=0,
-            mesh_grading=self.entry.grading(self.variant),
+            scheme=scheme_from_name(self.scheme, self.degree),
+            mesh=AdaptedMesh() if grading == 1.0 else GradedMesh(grading),
+            ipopt=IpoptSettings(hessian=self.hessian, print_level=0),
         )
 
     def guesses(self, problem: OcpProblem) -> list[Any]:
@@ -75,5 +74,5 @@ def solve_spec(
     """
     problem = spec.build(model, params)
     starts = ([warm] if warm is not None else []) + spec.guesses(problem)
-    result = solve_multistart(problem, spec.options(), starts, maximize=spec.entry.maximize)
+    result = solve_multistart(problem, spec.options(), starts)
     return result.best, result.summary()
