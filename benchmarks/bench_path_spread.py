@@ -11,8 +11,8 @@ and the growth of the median seconds from the smallest to the largest ``N``.
 
 Not a test: ``PYTHONPATH=. python benchmarks/bench_path_spread.py [--models minimal complete] [--nodes 50 100 200]
 [--seeds 8] [--option NAME=VALUE ...] [--out benchmarks/results]``; ``--option`` changes a ``CollocationOptions``
-field (a Python literal), so an option is judged on the spread, not on one path. Writes ``path_spread.csv`` into
-``--out``, atomically.
+or ``IpoptSettings`` field (a Python literal), so an option is judged on the spread, not on one path. Writes
+``path_spread.csv`` into ``--out``, atomically.
 """
 
 from __future__ import annotations
@@ -26,12 +26,20 @@ from dataclasses import replace
 from pathlib import Path
 
 from dynamics import KneeParameters
-from ocp import CollocationOptions, SolveFailed, replay, solve
+from ocp import CollocationOptions, IpoptSettings, SolveFailed, replay, solve
 from ocp.atomic import write_atomic
 from problems.min_time import min_time_extension
 
 STEP = 1e-12
 """Relative change of the leg mass ``m`` between seeds."""
+
+
+def _options(N: int, changes: dict) -> CollocationOptions:
+    """The default options at ``N`` intervals, quiet, with ``changes`` to ``IpoptSettings`` or
+    ``CollocationOptions`` fields (by name)."""
+    ipopt_fields = set(IpoptSettings.__dataclass_fields__)
+    ipopt = IpoptSettings(print_level=0, **{k: v for k, v in changes.items() if k in ipopt_fields})
+    return CollocationOptions(n_intervals=N, ipopt=ipopt, **{k: v for k, v in changes.items() if k not in ipopt_fields})
 
 
 def spread(model: str, N: int, seeds: int, changes: dict | None = None, first: int = 0) -> dict[str, float | int | str]:
@@ -41,7 +49,7 @@ def spread(model: str, N: int, seeds: int, changes: dict | None = None, first: i
     for k in range(first, first + seeds):
         problem = min_time_extension(model, replace(base, m=base.m * (1.0 + k * STEP)))
         try:
-            sol = solve(problem, CollocationOptions(n_intervals=N, print_level=0, **(changes or {})))
+            sol = solve(problem, _options(N, changes or {}))
         except SolveFailed:
             fails += 1
             continue
@@ -74,7 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nodes", nargs="+", type=int, default=[50, 100, 200])
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--first-seed", type=int, default=0, help="k of the first perturbation")
-    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a CollocationOptions change")
+    ap.add_argument(
+        "--option", action="append", default=[], metavar="NAME=VALUE", help="an options change"
+    )
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args(argv)
     changes = {}

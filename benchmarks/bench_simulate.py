@@ -6,7 +6,7 @@ the extraction of the table's quantities from dense output, which for cvodes inc
 splines), integrator steps and right-hand-side evaluations, and the ratio to LSODA. cvodes runs with
 ``fallback=None``, so a CVODES failure shows as ``fail`` instead of a silent Radau re-integration. A simulation that
 has not finished after ``--timeout`` seconds is reported as ``stall`` (LSODA freezes its step size on runs 4, 6 and
-22, see docs/decisions-problems.md); one that raises ``SimulationFailed`` as ``fail``. The last columns
+22, see docs/decisions.md); one that raises ``SimulationFailed`` as ``fail``. The last columns
 give the largest spread between the integrators that finished, of Max V and Max Ft (relative) and of the extension
 ``min φ`` (mrad), and the integrator ``problems.thesis.runs`` uses for the run.
 

@@ -11,7 +11,7 @@ MIN_TIME_SMOOTHING = {"complete": Smoothing(force=0.1)}
 
 The complete model gets 0.1 N (not 0.5 N) on force switches: its tendon starts slack at ``Ft = 0``, on the jump of
 ``Kt``, and the wider switch let the exact model's replay of the optimum hyperextend. The other models and the
-maximum-force problems keep the default (measurements: docs/decisions-problems.md)."""
+maximum-force problems keep the default (measurements: docs/decisions.md#min-time-smoothing)."""
 
 
 def min_time_smoothing(model: str) -> Smoothing:

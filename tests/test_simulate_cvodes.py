@@ -2,7 +2,7 @@
 
 Agreement bar on the thesis' table quantities (issue "Performance", item 3): 0.1 % on Max V and Max Ft, 0.2 mrad on
 the extension ``min φ`` — a tenth of the spec's bar against the thesis. Run 22 is compared with Radau because LSODA
-stalls on it (docs/decisions-problems.md).
+stalls on it (docs/decisions.md).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from dynamics.simulate import CVODES_OUTPUT_STEP, DEFAULT_METHOD
 from problems.thesis import measure, run_thesis
 
 LSODA_STALLS = (4, 6, 22)
-"""Runs on which LSODA stalls (docs/decisions-problems.md): compared with Radau instead."""
+"""Runs on which LSODA stalls (docs/decisions.md): compared with Radau instead."""
 RELATIVE = 1e-3
 EXTENSION = 2e-4
 

@@ -19,7 +19,7 @@ from .errors import CliError
 METHODS = ("cvodes", "LSODA", "BDF", "Radau")
 DEFAULT_METHOD = "cvodes"
 """Integrator without ``--run``: ``dynamics.simulate``'s default. LSODA stays selectable with ``--method``; it can
-stall without end when ``Ft`` crosses 0 into compression (docs/decisions-problems.md)."""
+stall without end when ``Ft`` crosses 0 into compression (docs/decisions.md)."""
 DEFAULT_BURST = (0.0, 0.2)
 DEFAULT_T_FINAL = 3.0
 

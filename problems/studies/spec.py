@@ -69,7 +69,7 @@ def solve_spec(
     """Solve one problem from the spec's guesses and, if given, the warm start ``warm`` (tried first).
 
     The cold guesses are tried even with a warm start, since a neighbour's optimum can lead IPOPT into a worse
-    local optimum (see docs/decisions-problems.md). Returns the best solution and a multi-start record; raises
+    local optimum (see docs/decisions.md#sweep-cold-guesses). Returns the best solution and a multi-start record; raises
     :class:`~ocp.SolveFailed` if no start converges.
     """
     problem = spec.build(model, params)

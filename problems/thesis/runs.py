@@ -24,7 +24,7 @@ and these runs have no table values:
 * 31 — simplified complete, ``ρ = 0.2``, active, compared with run 24 (Figure 7.18 c, d: "24, 31").
 
 Every run uses ``dynamics.simulate``'s default integrator (cvodes); why not LSODA, the earlier default, is in
-docs/decisions-problems.md (it stalls on runs 4, 6 and 22).
+docs/decisions.md (it stalls on runs 4, 6 and 22).
 """
 
 from __future__ import annotations
