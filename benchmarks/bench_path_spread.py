@@ -82,9 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nodes", nargs="+", type=int, default=[50, 100, 200])
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--first-seed", type=int, default=0, help="k of the first perturbation")
-    ap.add_argument(
-        "--option", action="append", default=[], metavar="NAME=VALUE", help="an options change"
-    )
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="an options change")
     ap.add_argument("--out", default="benchmarks/results")
     args = ap.parse_args(argv)
     changes = {}
