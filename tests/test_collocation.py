@@ -10,28 +10,48 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from dynamics import OUTPUT_UNITS, KneeModel, KneeParameters
-from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MinimizeFinalTime, OcpProblem, solve, transcribe
+from dynamics import KneeModel, KneeParameters
+from ocp import (
+    LGR,
+    SCHEMES,
+    CollocationOptions,
+    ExplicitMesh,
+    FreeTime,
+    HermiteSimpson,
+    IpoptSettings,
+    MaximizeFinalOutput,
+    MeshLayout,
+    MinimizeFinalTime,
+    OcpProblem,
+    SimulatedGuess,
+    Trapezoidal,
+    UniformMesh,
+    scheme_from_name,
+    solve,
+    transcribe,
+)
+from ocp.schemes import scheme_from_description
+from ocp.solve import solve_on_mesh
 from problems.min_time import min_time_extension
 
 U_MAX = 1.0
 DISTANCE = 1.0
+QUIET = IpoptSettings(print_level=0)
 
 
 class _SecondOrder(KneeModel):
-    """A toy ``φ̈ = acceleration(φ, n)`` on the knee's state names; every model output is 0 except ``phi_ddot``."""
+    """A toy ``φ̈ = acceleration(φ, n)`` on the knee's state names; its one output is ``phi_ddot``."""
 
     state_names = ("phi", "phi_dot")
+    output_names = ("phi_ddot",)
     uses_rho = False
 
     def acceleration(self, phi, n):
         raise NotImplementedError
 
-    def evaluate(self, x, n, p, s):
-        acc = self.acceleration(x[0], n)
-        out = {k: 0.0 * x[0] for k in OUTPUT_UNITS}
-        out["phi_ddot"] = acc
-        return [x[1], acc], out
+    def evaluate(self, x, u, p, s):
+        acc = self.acceleration(x[0], u[0])
+        return [x[1], acc], {"phi_ddot": acc}
 
 
 class DoubleIntegrator(_SecondOrder):
@@ -70,16 +90,32 @@ def _double_integrator_problem() -> OcpProblem:
 def test_double_integrator_minimum_time(scheme):
     # T* = 2·sqrt(d/u_max); with an even N the switch falls on a node and every scheme is exact for this
     # piecewise-quadratic motion, so T is recovered to the NLP tolerance.
-    sol = solve(
-        _double_integrator_problem(), CollocationOptions(n_intervals=10, scheme=scheme, print_level=0), "linear"
-    )
+    sol = solve(_double_integrator_problem(), CollocationOptions(n_intervals=10, scheme=scheme, ipopt=QUIET), "linear")
     assert sol.status == "Solve_Succeeded"
     assert sol.t_final == pytest.approx(2.0 * math.sqrt(DISTANCE / U_MAX), abs=1e-6)
-    assert np.all(sol.n[:5] > 0.999) and np.all(sol.n[5:] < 1e-3), "bang-bang: brake first, then accelerate back"
+    n = sol.inputs["n"]
+    assert np.all(n[:5] > 0.999) and np.all(n[5:] < 1e-3), "bang-bang: brake first, then accelerate back"
     assert sol.max_constraint_violation < 1e-7
 
 
-def _pendulum_error(scheme: str, N: int, degree: int = 3) -> float:
+def test_an_unknown_scheme_is_an_error_naming_the_choices():
+    # never a fallback to the trapezoidal rule (issue 12): every spelling of a scheme goes through SCHEMES
+    choices = ", ".join(SCHEMES)
+    assert choices == "lgr, hermite-simpson, trapezoidal"
+    for make in (
+        lambda: CollocationOptions(scheme="rk4"),
+        lambda: scheme_from_name("rk4"),
+        lambda: scheme_from_description({"name": "rk4"}),
+    ):
+        with pytest.raises(ValueError, match=f"unknown collocation scheme 'rk4'; choose one of: {choices}"):
+            make()
+    with pytest.raises(TypeError, match="must be a Scheme or a scheme's name"):
+        CollocationOptions(scheme=3)
+    assert scheme_from_name("lgr", 5) == LGR(5) and scheme_from_name("trapezoidal") == Trapezoidal()
+    assert CollocationOptions(scheme="hermite-simpson").scheme == HermiteSimpson()
+
+
+def _pendulum_error(scheme, N: int) -> float:
     prob = OcpProblem(
         name="feasibility",
         model=Pendulum(),
@@ -88,65 +124,70 @@ def _pendulum_error(scheme: str, N: int, degree: int = 3) -> float:
         final_time=2.0,
         x0=(2.8, 0.0),
     )
-    opts = CollocationOptions(n_intervals=N, scheme=scheme, degree=degree, print_level=0, tol=1e-12)
+    opts = CollocationOptions(n_intervals=N, scheme=scheme, ipopt=IpoptSettings(print_level=0, tol=1e-12))
     sol = solve(prob, opts, "linear")
     exact = solve_ivp(lambda t, y: [y[1], -math.sin(y[0] - 2.0)], (0, 2.0), [2.8, 0.0], rtol=1e-13, atol=1e-13)
     return abs(sol.states["phi"][-1] - exact.y[0, -1])
 
 
 @pytest.mark.parametrize(
-    ("scheme", "degree", "meshes"),
+    ("scheme", "meshes"),
     [
-        ("trapezoidal", 3, (8, 16, 32)),
-        ("hermite-simpson", 3, (4, 8, 16)),
-        ("lgr", 2, (4, 8, 16)),
-        ("lgr", 3, (2, 4, 8)),
+        (Trapezoidal(), (8, 16, 32)),
+        (HermiteSimpson(), (4, 8, 16)),
+        (LGR(2), (4, 8, 16)),
+        (LGR(3), (2, 4, 8)),
     ],
+    ids=str,
 )
-def test_measured_order_matches_declared(scheme, degree, meshes):
-    errors = [_pendulum_error(scheme, N, degree) for N in meshes]
+def test_measured_order_matches_declared(scheme, meshes):
+    errors = [_pendulum_error(scheme, N) for N in meshes]
     orders = [math.log2(errors[i] / errors[i + 1]) for i in range(len(errors) - 1)]
-    declared = CollocationOptions(scheme=scheme, degree=degree).order
     assert errors[-1] < errors[0]
-    assert orders[-1] == pytest.approx(declared, abs=0.5), f"errors {errors}, orders {orders}"
+    assert orders[-1] == pytest.approx(scheme.order, abs=0.5), f"errors {errors}, orders {orders}"
 
 
 def test_input_scaling_changes_the_variables_not_the_problem():
-    # n_k = ũ_k·(T/(N·h_k))^p: the bounds of ũ_k follow the interval's length, and the optimum stays the same
+    # n_k = ũ_k·(T/(N·h_k))^p: the bounds of ũ_k follow the interval's length, and the optimum stays the same.
+    # The solver decides the scaling (the continuation's fine stage); here both solves use one explicit mesh.
     problem = min_time_extension("minimal")
-    mesh = tuple(np.linspace(1.0, 4.0, 20) / np.linspace(1.0, 4.0, 20).sum())
-    plain = CollocationOptions(n_intervals=20, mesh=mesh, print_level=0, guard_hyperextension=False)
-    scaled = CollocationOptions(n_intervals=20, mesh=mesh, print_level=0, guard_hyperextension=False, input_scaling=1)
-    trans = transcribe(problem, scaled)
-    fr = np.asarray(mesh)
+    fr = np.linspace(1.0, 4.0, 20) / np.linspace(1.0, 4.0, 20).sum()
+    options = CollocationOptions(n_intervals=20, mesh=ExplicitMesh(tuple(fr)), ipopt=QUIET)
+    layout = MeshLayout(options.mesh.given)
+    scaled = MeshLayout(options.mesh.given, input_scaling=1.0)
+    trans = transcribe(problem, options, scaled)
     assert np.allclose(trans.ubx[trans.control_index], 20 * fr, rtol=1e-12)
-    U = np.linspace(0.0, 1.0, 20)
+    U = np.linspace(0.0, 1.0, 20)[None, :]
     X = np.ones((problem.model.n_states, trans.state_index.shape[1]))
     _, U_back, _ = trans.unpack(trans.pack(X, U, 0.25))
     assert np.allclose(U_back, U, rtol=1e-12, atol=1e-15)
-    a, b = solve(problem, plain), solve(problem, scaled)
+    a = solve_on_mesh(problem, options, SimulatedGuess(), layout)
+    b = solve_on_mesh(problem, options, SimulatedGuess(), input_scaling=1)  # the options' explicit mesh, scaled
+    assert a.mesh == layout and b.mesh == scaled, "the solution records the variables it used"
+    assert solve_on_mesh(problem, options, SimulatedGuess(), scaled).t_final == b.t_final
     # measured: T 0.2567868 against 0.2567847 s, n within 9.4e-4 (both stop at IPOPT's acceptable level)
     assert b.t_final == pytest.approx(a.t_final, rel=5e-5)
-    assert np.max(np.abs(b.n - a.n)) < 5e-3
+    assert np.max(np.abs(b.inputs["n"] - a.inputs["n"])) < 5e-3
     with pytest.raises(ValueError, match="input_scaling must lie in"):
-        CollocationOptions(input_scaling=-1.0)
+        MeshLayout(tuple(fr), input_scaling=-1.0)
 
 
 @pytest.mark.slow
 def test_mumps_pivot_order_reaches_ipopt_and_is_checked():
     # the ordering changes only the rounding of MUMPS' factors: AMD (the default) and MUMPS' automatic choice
     # reach the same optimum (measured: minimal LGR N = 30, T = 0.2560911 s both, 22 iterations)
-    assert CollocationOptions().ipopt_options()["mumps_pivot_order"] == 0
-    assert "mumps_pivot_order" not in CollocationOptions(linear_solver="ma27").ipopt_options()
+    assert IpoptSettings().options()["mumps_pivot_order"] == 0
+    assert "mumps_pivot_order" not in IpoptSettings(linear_solver="ma27").options()
     problem = min_time_extension("minimal")
     runs = [
-        solve(problem, CollocationOptions(n_intervals=30, print_level=0, mumps_pivot_order=order)) for order in (0, 7)
+        solve(problem, CollocationOptions(n_intervals=30, ipopt=IpoptSettings(print_level=0, mumps_pivot_order=order)))
+        for order in (0, 7)
     ]
     assert runs[0].t_final == pytest.approx(runs[1].t_final, rel=1e-5)
     assert all(r.max_constraint_violation < 1e-7 for r in runs)  # measured 9.7e-9 both
     assert all(r.iterations <= 66 for r in runs)  # measured 22 both: the ordering must not cost iterations
     with pytest.raises(ValueError, match="mumps_pivot_order must be one of 0, 2, 3, 4, 5, 6, 7"):
-        CollocationOptions(mumps_pivot_order=1)
+        IpoptSettings(mumps_pivot_order=1)
 
 
 @pytest.mark.slow
@@ -154,16 +195,17 @@ def test_sign_conditions_hold_at_the_mesh_nodes():
     # the reduced model's Ft >= 0 is bounded at the mesh nodes, not at interior collocation points: bounded there
     # too, the first interval's input stopped at 0.46 (a spurious optimum, T 0.248449 s at LGR-3 N = 200)
     problem = min_time_extension("reduced")
-    options = CollocationOptions(n_intervals=200, print_level=0)
-    trans = transcribe(problem, replace(options, mesh=tuple(np.full(200, 1 / 200))))
+    options = CollocationOptions(n_intervals=200, ipopt=QUIET)
+    uniform = replace(options, mesh=UniformMesh())
+    trans = transcribe(problem, uniform)
     i_ft = problem.model.index("Ft")
     lo = trans.lbx[trans.state_index[i_ft]]
     assert np.all(lo[3::3] == 0.0) and np.all(np.isneginf(np.delete(lo, np.arange(0, lo.size, 3))))
-    user = transcribe(replace(problem, bounds={"Ft": (-2.0, None)}), replace(options, mesh=trans.options.mesh))
+    user = transcribe(replace(problem, bounds={"Ft": (-2.0, None)}), uniform)
     assert np.allclose(user.lbx[user.state_index[i_ft, 1:3]], -2.0 / trans.state_scale[i_ft])
     sol = solve(problem, options)
     ft = sol.x_points[i_ft]
-    assert sol.n[0] > 0.999, "full excitation from the first interval on"
+    assert sol.inputs["n"][0] > 0.999, "full excitation from the first interval on"
     # measured: T = 0.248432 s (Hermite-Simpson and trapezoidal at N = 200: 0.248431, 0.248432 s; LGR-3 N = 100
     # 0.248425 s), interior Ft down to -0.016 N against a 1575 N peak, nodes >= 0
     assert sol.t_final == pytest.approx(0.248432, rel=5e-5)
