@@ -37,9 +37,10 @@ def backed_off(problem: OcpProblem, delta: float) -> OcpProblem:
     if not delta > 0:
         raise ValueError(f"back-off delta must be > 0, got {delta!r}")
     name = problem.model.limit_state
+    unit = problem.model.unit(name)
     lo, hi = problem.bounds.get(name, (None, None))
     if hi is not None and hi < delta:
-        raise ValueError(f"cannot back {name} off by {delta:g}: its upper bound is {hi:g}")
+        raise ValueError(f"cannot back {name} off by {delta:g} {unit}: its upper bound is {hi:g} {unit}")
     terminal = dict(problem.terminal)
     if name in terminal:
         terminal[name] = max(terminal[name], delta)
@@ -47,7 +48,7 @@ def backed_off(problem: OcpProblem, delta: float) -> OcpProblem:
         problem,
         terminal=terminal,
         bounds={**problem.bounds, name: (max(lo if lo is not None else 0.0, delta), hi)},
-        description=f"{problem.description} ({name} >= 0 backed off by {delta:.3g})".strip(),
+        description=f"{problem.description} ({name} >= 0 backed off by {delta:.3g} {unit})".strip(),
     )
 
 
@@ -73,6 +74,7 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
     stages, notes = list(solution.stages), list(solution.notes)
     delta = solution.phi_backoff
     name = solution.model.limit_state
+    unit = solution.model.unit(name) if name is not None else ""
     for _ in range(ATTEMPTS if name is not None else 0):
         if not _hyperextends(report):
             break
@@ -83,7 +85,7 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
         except ValueError as exc:  # an upper bound on φ below δ: nothing to back off into
             notes.append(f"no back-off possible: {exc}")
             break
-        why = f"replay went {overshoot:.2e} past {name} = 0: re-solved with {name} >= {delta:.2e}"
+        why = f"replay went {overshoot:.2e} {unit} past {name} = 0: re-solved with {name} >= {delta:.2e} {unit}"
         try:
             resolved = resolve(problem, current)
         except SolveFailed as exc:
@@ -92,7 +94,7 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
             stages.append(
                 Stage("guard", current.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "", why)
             )
-            notes.append(f"the re-solve with {name} >= {delta:.2e} failed: {exc.status}")
+            notes.append(f"the re-solve with {name} >= {delta:.2e} {unit} failed: {exc.status}")
             break
         iterations += resolved.iterations
         wall += resolved.wall_time_s
@@ -101,7 +103,7 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
         current = replace(resolved, options=original.options, phi_backoff=delta)
         report = timed_replay(current)
     if name is not None and _hyperextends(report):
-        notes.append(f"the replay still goes {-report.min_phi:.2e} past {name} = 0")
+        notes.append(f"the replay still goes {-report.min_phi:.2e} {unit} past {name} = 0")
     return replace(
         current,
         iterations=iterations,
