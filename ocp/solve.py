@@ -135,7 +135,7 @@ def solve_by_continuation(
     coarse_n = options.coarse_intervals()
     direct_options = replace(options, continuation=False)
     if coarse_n is None or not guess.continues:
-        return solve_once(problem, direct_options, guess)
+        return replace(solve_once(problem, direct_options, guess), options=options)
     started = time.perf_counter()
     stages: list[Stage] = []
     wall = [0.0]
