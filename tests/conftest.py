@@ -17,7 +17,7 @@ def params() -> KneeParameters:
 
 @pytest.fixture(autouse=True)
 def _fail_instead_of_hanging() -> Iterator[None]:
-    """An integrator can stall without end (LSODA, problems.thesis_runs.STALL_METHOD): fail after 120 s."""
+    """An integrator can stall without end (LSODA, see docs/decisions.md#lsoda-stalls): fail after 120 s."""
     if not hasattr(signal, "SIGALRM") or threading.current_thread() is not threading.main_thread():
         yield
         return
