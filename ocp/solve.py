@@ -225,12 +225,18 @@ def solve_on_mesh(
     input_scaling: float = 0.0,
     role: str = "solve",
 ) -> Solution:
-    """One IPOPT solve on one mesh (``layout``, or :func:`mesh_layout`'s); ``multipliers`` (``lam_x``, ``lam_g`` of
-    an NLP of the same layout) start its duals, with ``options`` carrying :data:`WARM_DUAL_IPOPT`."""
+    """One IPOPT solve on one mesh (``layout``, or :func:`mesh_layout`'s with ``input_scaling``; a given layout
+    carries its own); ``multipliers`` (``lam_x``, ``lam_g`` of an NLP of the same layout) start its duals, with
+    ``options`` carrying :data:`WARM_DUAL_IPOPT`."""
     started = time.perf_counter()
     run = None
     if layout is None:
         layout, run = mesh_layout(problem, options, guess, input_scaling)
+    elif input_scaling not in (0.0, layout.input_scaling):
+        raise ValueError(
+            f"input_scaling={input_scaling!r} with a layout of input_scaling {layout.input_scaling!r}: a given "
+            "layout carries its own (MeshLayout.input_scaling)"
+        )
     trans = transcribe(problem, options, layout)
     g0 = guess.make(trans, run)
     w0 = trans.pack(g0.X, g0.U, g0.T)

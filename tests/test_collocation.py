@@ -165,6 +165,8 @@ def test_input_scaling_changes_the_variables_not_the_problem():
     b = solve_on_mesh(problem, options, SimulatedGuess(), input_scaling=1)  # the options' explicit mesh, scaled
     assert a.mesh == layout and b.mesh == scaled, "the solution records the variables it used"
     assert solve_on_mesh(problem, options, SimulatedGuess(), scaled).t_final == b.t_final
+    with pytest.raises(ValueError, match="a given layout carries its own"):
+        solve_on_mesh(problem, options, SimulatedGuess(), layout, input_scaling=1)
     # measured: T 0.2567868 against 0.2567847 s, n within 9.4e-4 (both stop at IPOPT's acceptable level)
     assert b.t_final == pytest.approx(a.t_final, rel=5e-5)
     assert np.max(np.abs(b.inputs["n"] - a.inputs["n"])) < 5e-3
