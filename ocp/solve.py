@@ -37,7 +37,6 @@ HINTS = {
 }
 
 
-
 def _violation(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     if values.size == 0:
         return 0.0
