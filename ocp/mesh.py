@@ -40,8 +40,10 @@ class MeshKind(abc.ABC):
     """Whether the fractions come from a trajectory (:func:`adapted_mesh`) rather than from the kind alone."""
 
     def fractions(self, n_intervals: int) -> np.ndarray:
-        """Interval lengths as fractions of ``T`` (sum 1), without a trajectory (uniform unless the kind says)."""
-        return np.full(n_intervals, 1.0 / n_intervals)
+        """Relative interval lengths without a trajectory (uniform unless the kind says); :class:`MeshLayout`
+        normalises them to fractions of ``T`` (once, so that each kind's fractions are the same to the last bit
+        as before the mesh kinds existed)."""
+        return np.ones(n_intervals)
 
     def check(self, n_intervals: int) -> None:  # noqa: B027 (a no-op unless the kind has a fixed size)
         """Raise ``ValueError`` if the kind cannot make ``n_intervals`` intervals."""
@@ -79,8 +81,7 @@ class GradedMesh(MeshKind):
             raise ValueError(f"GradedMesh.ratio must lie in [0.001, 1000], got {self.ratio!r}")
 
     def fractions(self, n_intervals: int) -> np.ndarray:
-        w = self.ratio ** (-np.arange(n_intervals) / max(n_intervals - 1, 1))
-        return w / w.sum()
+        return self.ratio ** (-np.arange(n_intervals) / max(n_intervals - 1, 1))
 
     def describe(self) -> dict[str, Any]:
         return {"kind": self.kind, "ratio": self.ratio}
@@ -88,7 +89,7 @@ class GradedMesh(MeshKind):
 
 @dataclass(frozen=True)
 class ExplicitMesh(MeshKind):
-    """Given interval lengths as fractions of ``T`` (positive, normalised to sum 1)."""
+    """Given relative interval lengths (positive; the layout normalises them to fractions of ``T``)."""
 
     given: tuple[float, ...]
     kind: ClassVar[str] = "explicit"
@@ -96,8 +97,8 @@ class ExplicitMesh(MeshKind):
     def __post_init__(self) -> None:
         fr = np.asarray(self.given, dtype=float)
         if fr.ndim != 1 or fr.size < 2 or not np.all(np.isfinite(fr)) or not np.all(fr > 0):
-            raise ValueError(f"ExplicitMesh needs >= 2 positive, finite interval fractions, got {fr.size} values")
-        object.__setattr__(self, "given", tuple(float(v) for v in fr / fr.sum()))
+            raise ValueError(f"ExplicitMesh needs >= 2 positive, finite interval lengths, got {fr.size} values")
+        object.__setattr__(self, "given", tuple(float(v) for v in fr))
 
     def check(self, n_intervals: int) -> None:
         if len(self.given) != n_intervals:

@@ -13,6 +13,7 @@ from ocp import (
     ExplicitMesh,
     GradedMesh,
     IpoptSettings,
+    MeshLayout,
     SimulatedGuess,
     replay,
     solve,
@@ -84,8 +85,8 @@ def test_options_mesh_is_validated_and_normalised():
     with pytest.raises(ValueError, match="GradedMesh.ratio must lie in"):
         GradedMesh(0.0)
     o = CollocationOptions(n_intervals=3, mesh=ExplicitMesh((1.0, 2.0, 1.0)))
-    assert o.mesh.fractions(3) == pytest.approx([0.25, 0.5, 0.25])
-    graded = GradedMesh(4.0).fractions(5)
+    assert MeshLayout(tuple(o.mesh.fractions(3))).fractions == pytest.approx([0.25, 0.5, 0.25])
+    graded = MeshLayout(tuple(GradedMesh(4.0).fractions(5))).array()
     assert graded.sum() == pytest.approx(1.0, abs=1e-15) and graded[0] / graded[-1] == pytest.approx(4.0, rel=1e-12)
 
 
