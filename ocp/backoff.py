@@ -99,6 +99,7 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
         iterations += resolved.iterations
         wall += resolved.wall_time_s
         build += resolved.build_time_s
+        stages = [replace(st, kept=False) for st in stages]
         stages.extend(replace(st, note=why) for st in resolved.stages)
         current = replace(resolved, options=original.options, phi_backoff=delta)
         report = timed_replay(current)

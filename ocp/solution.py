@@ -62,7 +62,7 @@ class SolutionFileError(ValueError):
 class Stage:
     """One IPOPT solve behind a solution: its ``role`` (``solve``; a continuation's ``coarse``, ``fine`` or
     ``direct`` stage; a ``guard`` re-solve), mesh size, status, iterations, seconds, objective (``None`` when it
-    failed) and what it was started from."""
+    failed), what it was started from, and whether its optimum is the one returned (``kept``)."""
 
     role: str
     n_intervals: int
@@ -72,6 +72,7 @@ class Stage:
     objective: float | None
     started_from: str
     note: str = ""
+    kept: bool = False
 
     def describe(self) -> dict[str, Any]:
         return dict(vars(self))

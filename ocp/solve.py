@@ -154,6 +154,7 @@ def solve_by_continuation(
 
     def finish(best: Solution) -> Solution:
         total = time.perf_counter() - started
+        kept = best.stages[-1]
         return replace(
             best,
             options=options,
@@ -161,7 +162,7 @@ def solve_by_continuation(
             wall_time_s=wall[0],
             build_time_s=total - wall[0],
             guess=stages[0].started_from or best.guess,
-            stages=tuple(stages),
+            stages=tuple(replace(st, kept=st is kept) for st in stages),
         )
 
     coarse = attempt("coarse", replace(direct_options, n_intervals=coarse_n), guess)
@@ -275,7 +276,7 @@ def solve_on_mesh(
         )
     objective = float(trans.objective_value(w))
     lo, hi = (np.array(v)[:, None] for v in zip(*problem.model.input_bounds().values(), strict=True))
-    stage = Stage(role, options.n_intervals, status, iterations, wall, objective, g0.source)
+    stage = Stage(role, options.n_intervals, status, iterations, wall, objective, g0.source, kept=True)
     sol = Solution(
         problem=problem,
         options=options,

@@ -78,7 +78,7 @@ def test_complete_model_mesh_resolves_the_onset_and_the_switch_off():
 def test_options_mesh_is_validated_and_normalised():
     with pytest.raises(ValueError, match="ExplicitMesh has 2 intervals, the options ask for 4"):
         CollocationOptions(n_intervals=4, mesh=ExplicitMesh((0.5, 0.5)))
-    with pytest.raises(ValueError, match="ExplicitMesh needs >= 2 positive, finite interval fractions"):
+    with pytest.raises(ValueError, match="ExplicitMesh needs >= 2 positive, finite interval lengths"):
         ExplicitMesh((0.5, -0.1, 0.6))
     with pytest.raises(TypeError, match="CollocationOptions.mesh must be a mesh kind"):
         CollocationOptions(n_intervals=3, mesh=(1.0, 2.0, 1.0))

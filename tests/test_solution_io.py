@@ -109,7 +109,7 @@ def test_wrong_format_tag_is_rejected(solution, tmp_path):
 
     path = _tampered(solution, tmp_path, retag)
     with pytest.raises(
-        SolutionFileError, match="format 'something-else/9'; reads kneeocp-solution/1, kneeocp-solution/2"
+        SolutionFileError, match="format 'something-else/9'; it reads kneeocp-solution/1, kneeocp-solution/2"
     ):
         Solution.load(path)
 

@@ -25,7 +25,6 @@ from ocp import (
     SimulatedGuess,
     Solution,
     SolutionFileError,
-    UniformMesh,
     replay,
     solve,
 )
@@ -131,7 +130,7 @@ def test_cart_minimum_time_is_the_bang_bang_optimum(cart_solution):
     T = optimal_time(CartParameters())
     assert T == 1.0
     # uniform mesh, switch on the node N/2: measured T - T* = -8.8e-9 s (the NLP tolerance), 12 iterations
-    assert sol.mesh.fractions == pytest.approx(UniformMesh().fractions(40), rel=1e-14)
+    assert sol.mesh.fractions == pytest.approx(np.full(40, 1 / 40), rel=1e-14)
     assert sol.t_final == pytest.approx(T, abs=1e-6)
     assert sol.max_constraint_violation < 1e-7  # measured 9.4e-9
     assert set(sol.inputs) == {"push", "brake"} and sol.u.shape == (2, 40)
