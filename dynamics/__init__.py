@@ -18,7 +18,8 @@ from .minimal import Minimal
 from .parameters import PASSIVE_EP, KneeParameters
 from .reduced import Reduced
 from .simplified_complete import SimplifiedComplete
-from .simulate import SimulationFailed, Trajectory, simulate
+from .simulate import simulate
+from .trajectory import SimulationFailed, Trajectory
 
 MODELS: dict[str, Model] = {
     "complete": Complete(),

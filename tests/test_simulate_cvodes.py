@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from dynamics import Burst, FunctionControl, PiecewiseLinear, SimulationFailed, Trajectory, get_model, simulate
-from dynamics.simulate import CVODES_OUTPUT_STEP, DEFAULT_METHOD
+from dynamics.integrators import CVODES_OUTPUT_STEP
+from dynamics.simulate import DEFAULT_METHOD
 from problems.thesis import measure, run_thesis
 
 LSODA_STALLS = (4, 6, 22)
