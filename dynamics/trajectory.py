@@ -52,7 +52,7 @@ class Trajectory:
     wall_time_s: float
     smoothing: Smoothing | None = None
     method: str = ""
-    """The integrator that produced the trajectory: a name of :data:`dynamics.simulate.METHODS`, or ``"cvodes+Radau"`` when
+    """The integrator that produced the trajectory: one of ``dynamics.simulate.METHODS`` or ``"cvodes+Radau"`` when
     :func:`simulate` re-integrated some segments with its ``fallback`` (``message`` says which)."""
     stats: dict[str, int] = field(default_factory=dict, repr=False)
     _segments: list[Any] = field(default_factory=list, repr=False)

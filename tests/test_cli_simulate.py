@@ -24,6 +24,7 @@ from dynamics import SimulationFailed, Trajectory
 from problems.cli import main
 from problems.cli.arguments import parse_initial, parse_model, parse_sets
 from problems.cli.errors import CliError
+from problems.cli.reproduce import exit_status
 from problems.files import write_columns, write_json
 from problems.plots.thesis_figures import FIGURES
 from problems.thesis import RUNS, ThesisRun, run_thesis
@@ -205,24 +206,20 @@ def test_reproduce_writes_figures_and_comparison(tmp_path: Path, capsys: pytest.
 
 
 @pytest.mark.slow
-def test_reproduce_reports_a_failed_run_and_goes_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_reproduce_reports_a_failed_run_and_goes_on(tmp_path: Path) -> None:
     """A run whose simulation fails is reported with its message; the others are still compared and drawn."""
-    # patches two public names of problems.reproduce (no private): reproduce() takes neither the runs nor the
-    # simulation, so a seam such as reproduce(runs=..., simulate=...) would let this test pass them instead
 
     def flaky(number: int, **options: Any) -> tuple[ThesisRun, Trajectory]:
         if number == 8:
             raise SimulationFailed("complete: LSODA stopped at t = 0.1 s: test")
         return run_thesis(number, **options)
 
-    monkeypatch.setattr(rep, "RUNS", {n: RUNS[n] for n in (3, 8, 10)})
-    monkeypatch.setattr(rep, "run_thesis", flaky)
     printed = io.StringIO()
-    results = rep.reproduce(tmp_path, stream=printed)
+    results = rep.reproduce(tmp_path, stream=printed, runs={n: RUNS[n] for n in (3, 8, 10)}, simulate_run=flaky)
     by_run = {r["run"]: r for r in results}
     assert by_run[8]["error"] == "complete: LSODA stopped at t = 0.1 s: test" and by_run[8]["rows"] == []
     assert by_run[10]["error"] is None and all(row["passes"] for row in by_run[10]["rows"] if row["tolerance"])
     assert "SIMULATION FAILED: complete: LSODA stopped" in printed.getvalue()
     assert "2 of 3 target runs within the bar" in printed.getvalue()
     assert all((tmp_path / name).exists() for name in FIGURES)
-    assert main(["reproduce", "--out", str(tmp_path / "again"), "--no-figures"]) == 1  # a failed run: exit 1
+    assert exit_status(results) == 1  # a failed run: kneeocp reproduce exits 1

@@ -17,7 +17,11 @@ def register(subparsers: Any) -> None:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
-    """Handler of ``kneeocp reproduce``: 0 if every run simulated and every target run is within the bar, else 1."""
-    results = reproduce(args.out, figures=not args.no_figures)
+    """Handler of ``kneeocp reproduce``: its :func:`exit_status`."""
+    return exit_status(reproduce(args.out, figures=not args.no_figures))
+
+
+def exit_status(results: list[dict[str, Any]]) -> int:
+    """0 if every run simulated and every target run is within the bar, else 1."""
     bad = [r["run"] for r in results if r["error"] or (r["target"] and any(x["passes"] is False for x in r["rows"]))]
     return 1 if bad else 0

@@ -15,6 +15,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -111,9 +112,14 @@ def _print_reconstructed(results: list[dict[str, Any]], by_number: dict[int, dic
 
 
 def reproduce(
-    out_dir: str | os.PathLike[str] = DEFAULT_OUT, stream: TextIO | None = None, figures: bool = True
+    out_dir: str | os.PathLike[str] = DEFAULT_OUT,
+    stream: TextIO | None = None,
+    figures: bool = True,
+    runs: Mapping[int, ThesisRun] | None = None,
+    simulate_run: Callable[[int], tuple[ThesisRun, Trajectory]] = run_thesis,
 ) -> list[dict[str, Any]]:
-    """Simulate every run in :data:`~problems.thesis.runs.RUNS`, print the comparison, write figures and JSON.
+    """Simulate every run in ``runs`` (default :data:`~problems.thesis.runs.RUNS`) with ``simulate_run`` (default
+    :func:`~problems.thesis.runs.run_thesis`), print the comparison, write figures and JSON.
 
     Returns one dict per run: ``run``, ``model``, ``table``, ``target``, ``note``, ``method``, ``wall_time_s``,
     ``error`` (``None``, or the message of a failed simulation, which is reported and skipped), the measured
@@ -122,12 +128,13 @@ def reproduce(
     """
     out = stream if stream is not None else sys.stdout
     out_path = Path(out_dir)
-    runs = list(RUNS.values())
-    _warm_up(runs)
+    run_table = RUNS if runs is None else runs
+    runs_list = list(run_table.values())
+    _warm_up(runs_list)
     results: list[dict[str, Any]] = []
     trajs: dict[int, Trajectory] = {}
     started = time.perf_counter()
-    for run in runs:
+    for run in runs_list:
         changes = ", ".join(f"{k}={v:g}" for k, v in run.changes.items())
         res: dict[str, Any] = {
             "run": run.number,
@@ -143,7 +150,7 @@ def reproduce(
         }
         t0 = time.perf_counter()
         try:
-            _, traj = run_thesis(run.number)
+            _, traj = simulate_run(run.number)
         except SimulationFailed as exc:
             res.update(error=str(exc), wall_time_s=time.perf_counter() - t0, rows=[], row_objects=[])
             results.append(res)
@@ -165,11 +172,11 @@ def reproduce(
         _print_table(title, [r for r in results if r["table"] == table], out)
     _print_reconstructed([r for r in results if r["table"] == "7.4"], by_number, out)
 
-    targets = [r for r in results if RUNS[r["run"]].values and r["target"]]
+    targets = [r for r in results if run_table[r["run"]].values and r["target"]]
     inside = [r for r in targets if not r["error"] and all(row["passes"] is not False for row in r["rows"])]
     print(
         f"\n{len(inside)} of {len(targets)} target runs within the bar (1 % Max V and Max Ft, 2 mrad extension); "
-        f"run 4 is not a target (erratic, see spec). Simulated {len(results)} runs in {total:.1f} s.",
+        f"run 4 is not a target (erratic, see docs/model.md). Simulated {len(results)} runs in {total:.1f} s.",
         file=out,
     )
     for r in results:
