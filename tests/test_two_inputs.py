@@ -181,3 +181,15 @@ def test_cart_solution_survives_save_and_load(cart_solution, tmp_path):
     assert all(np.array_equal(back.inputs[n], cart_solution.inputs[n]) for n in ("push", "brake"))
     t = np.linspace(0.0, back.t_final, 29)
     assert np.array_equal(back.evaluate(t), cart_solution.evaluate(t))
+
+
+def test_cart_solution_is_plotted_with_both_inputs(cart_solution, tmp_path):
+    # the generic figure of any model: one panel per state (optimum and replay) and one of every input
+    from matplotlib.image import imread
+
+    from problems.plots.solutions import plot_states_and_inputs
+
+    path = plot_states_and_inputs(cart_solution, replay(cart_solution), tmp_path / "cart.png")
+    image = imread(path)
+    assert image.shape[0] > 600 and image.shape[1] > 600  # 8 in wide at the figures' dpi, three panels tall
+    assert image[..., :3].std() > 0.05  # not a blank canvas: lines and text were drawn

@@ -105,7 +105,8 @@ def plot_states_and_inputs(solution: Solution, report: ReplayReport | None, path
     ax = axes[-1]
     for style, (name, values) in zip(("-", "--", ":", "-."), solution.inputs.items(), strict=False):
         ax.step(solution.t, np.append(values, values[-1]), style, where="post", lw=2, label=name)
-    ax.set_ylabel("inputs [" + ", ".join(model.unit(n) for n in model.input_names) + "]")
+    units = sorted({model.unit(n) for n in model.input_names})
+    ax.set_ylabel(f"inputs [{', '.join(units)}]")
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=GRID_ALPHA)
