@@ -26,7 +26,8 @@ STATE_NAMES = {
     "reduced": ("phi", "phi_dot", "Ft", "a"),
     "minimal": ("phi", "phi_dot", "a"),
 }
-NAMES = list(MODELS)
+NAMES = list(STATE_NAMES)
+"""The thesis' four models (the tables below hold their measured values; a new model brings its own tests)."""
 SMOOTHINGS = pytest.mark.parametrize("smoothing", [None, Smoothing()], ids=["exact", "smoothed"])
 
 AWAY = dict(phi=1.0, phi_dot=-5.0, Ft=800.0, lm=0.075, lm_dot=-0.2, a=0.5)
