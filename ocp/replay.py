@@ -65,12 +65,7 @@ class ReplayReport:
             "rms_angle_error": self.rms_error["phi"],
             "min_angle": self.min_phi,
             "t_min_angle": self.t_min_phi,
-            "max_abs_error": self.max_abs_error,
-            "rms_error": self.rms_error,
-            "final_state_error": self.final_state_error,
-            "success": self.success,
-            "message": self.message,
-            "nfev": self.nfev,
+            **common,
         }
 
 

@@ -9,6 +9,9 @@ from ocp import SolveFailed, replay
 from ocp.replay import ReplayReport
 from ocp.solution import Solution
 
+REPLAY_COLUMNS = ("phi_backoff", "replay_final_angle", "replay_final_angle_error", "replay_min_angle")
+"""The guard's back-off and the replay's figures, the last columns of every study table (see :func:`study_row`)."""
+
 
 def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[str, Any]:
     """Problem, mesh, IPOPT's record, the optimum's peak tendon force and the replay's deviations."""

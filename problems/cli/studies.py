@@ -16,6 +16,7 @@ from ..studies.convergence import convergence
 from ..studies.grid import parse_vary
 from ..studies.spec import StudySpec
 from ..studies.sweep import run_sweep
+from ..summary import REPLAY_COLUMNS
 from .arguments import MODEL_CHOICES, parse_sets
 from .errors import CliError
 from .solve_options import (
@@ -42,10 +43,7 @@ COMPARE_COLUMNS = (
     "objective",
     "iterations",
     "solve_seconds",
-    "phi_backoff",
-    "replay_final_angle",
-    "replay_final_angle_error",
-    "replay_min_angle",
+    *REPLAY_COLUMNS,
 )
 """Columns of ``compare.csv`` and of its printed table."""
 
@@ -57,10 +55,7 @@ CONVERGENCE_COLUMNS = (
     "objective",
     "iterations",
     "solve_seconds",
-    "phi_backoff",
-    "replay_final_angle",
-    "replay_final_angle_error",
-    "replay_min_angle",
+    *REPLAY_COLUMNS,
 )
 """Columns of ``convergence.csv`` and of its printed table."""
 

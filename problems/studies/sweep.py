@@ -24,7 +24,7 @@ from ocp import Solution, SolveFailed
 from ocp.atomic import write_text_atomic
 
 from ..files import write_study_json, write_table
-from ..summary import solution_row
+from ..summary import REPLAY_COLUMNS, solution_row
 from .grid import chains, grid, point_key
 from .spec import StudySpec, solve_spec
 from .sweep_workers import Progress, append, executor, read_done
@@ -37,10 +37,7 @@ VALUE_COLUMNS = (
     "peak_tendon_force",
     "iterations",
     "solve_seconds",
-    "phi_backoff",
-    "replay_final_angle",
-    "replay_final_angle_error",
-    "replay_min_angle",
+    *REPLAY_COLUMNS,
     "warm_started",
 )
 """Columns of ``sweep.csv`` after the varied parameters."""
