@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from ocp import Solution, SolveFailed, replay
+from ocp import Solution, SolveFailed, Stage, replay
 from ocp.multistart import MultiStartResult
 
 from ..files import write_json
@@ -34,6 +34,10 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
     )
     if solution.phi_backoff > 0:
         print(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
+    if len(solution.stages) > 1:
+        print("  stages: " + "; ".join(_stage_line(st) for st in solution.stages))
+    for note in solution.notes:
+        print(f"  warning: {note}")
     if args.save:
         solution.save(args.save)
         print(f"  saved {args.save}")
@@ -43,6 +47,12 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
         plot_solution(solution, report, args.plot)
         print(f"  plot {args.plot}")
     return 0
+
+
+def _stage_line(stage: Stage) -> str:
+    """One IPOPT solve in a few words: ``fine N=200 (warm start ...): 45 it, Solve_Succeeded, kept``."""
+    kept = ", kept" if stage.kept else ""
+    return f"{stage.role} N={stage.n_intervals}: {stage.iterations} it, {stage.status}{kept}"
 
 
 def failed(exc: SolveFailed) -> int:
