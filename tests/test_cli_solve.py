@@ -42,7 +42,11 @@ def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> N
 def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # trapezoidal, N = 20: the unguarded replay goes 5.6e-4 rad past extension (measured)
     guarded = _solve(tmp_path, "--scheme", "trapezoidal")
-    assert "backed off by 1.1" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "backed off by 1.1" in printed
+    assert "stages: solve N=20: " in printed and "; guard N=20: " in printed and printed.count(", kept") == 1
+    roles = [(st["role"], st["kept"]) for st in guarded["stages"]]
+    assert roles[0] == ("solve", False) and roles[-1] == ("guard", True)
     assert guarded["phi_backoff"] == pytest.approx(1.13e-3, rel=0.1)
     assert guarded["replay"]["min_angle"] >= 0.0
     assert guarded["replay"]["final_angle"] == pytest.approx(guarded["phi_backoff"] / 2, rel=0.2)
