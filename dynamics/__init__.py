@@ -15,7 +15,7 @@ from .controls import (
     as_inputs,
 )
 from .minimal import Minimal
-from .parameters import PASSIVE_EP, KneeParameters
+from .parameters import PASSIVE_EP, Hamstrings, KneeParameters
 from .reduced import Reduced
 from .simplified_complete import SimplifiedComplete
 from .simulate import simulate
@@ -30,13 +30,21 @@ MODELS: dict[str, Model] = {
 """Every model by name (CLI spelling uses hyphens: ``simplified-complete``)."""
 
 
-def get_model(name: str) -> Model:
-    """The model called ``name`` (``simplified-complete`` and ``simplified_complete`` both work)."""
+ANTAGONIST_SUFFIX = "+hamstrings"
+"""How a model with the antagonist is named (``complete+hamstrings``)."""
+
+
+def get_model(name: str, antagonist: bool = False) -> Model:
+    """The model called ``name`` (``simplified-complete`` and ``simplified_complete`` both work), with the
+    hamstrings antagonist when ``antagonist`` is true or the name ends in ``+hamstrings``."""
     key = name.replace("-", "_")
+    if key.endswith(ANTAGONIST_SUFFIX):
+        key, antagonist = key[: -len(ANTAGONIST_SUFFIX)], True
     if key not in MODELS:
         known = ", ".join(k.replace("_", "-") for k in MODELS)
         raise KeyError(f"unknown model {name!r}; choose one of: {known}")
-    return MODELS[key]
+    model = MODELS[key]
+    return type(model)(antagonist=True) if antagonist else model
 
 
 __all__ = [
@@ -50,6 +58,7 @@ __all__ = [
     "FunctionControl",
     "Inputs",
     "KneeModel",
+    "Hamstrings",
     "KneeParameters",
     "Model",
     "Minimal",

@@ -1,4 +1,4 @@
-"""Assembling the named outputs shared by every model (no physics of its own)."""
+"""The outputs every muscle–tendon unit reports (no physics of its own)."""
 
 from __future__ import annotations
 
@@ -6,20 +6,6 @@ from typing import Any
 
 from . import components as C
 from .components import Expr, Smoothing
-
-OUTPUT_NAMES = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt", "Mt", "Mp", "Md", "G", "phi_ddot")
-"""The knee models' outputs, in the order the models with muscle mass declare them (the others drop what they lack)."""
-
-
-def joint_outputs(phi: Expr, phi_dot: Expr, Ft: Expr, p: Any) -> dict[str, Expr]:
-    """Joint moments and the angular acceleration for a given tendon force."""
-    return {
-        "G": C.gravity_moment(phi, p),
-        "Mp": C.passive_joint_moment(phi, p),
-        "Md": C.joint_damping_moment(phi_dot, p),
-        "Mt": p.rp * Ft,
-        "phi_ddot": C.joint_acceleration(phi, phi_dot, Ft, p),
-    }
 
 
 def muscle_outputs(lm: Expr, lm_dot: Expr, a: Expr, Ft: Expr, p: Any, s: Smoothing | None) -> dict[str, Expr]:

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import components as C
 from .components import Expr, Smoothing
-from .parameters import KneeParameters
+from .parameters import Hamstrings, KneeParameters
 
 UNITS: Mapping[str, str] = {
     "phi": "rad",
@@ -170,28 +170,109 @@ class Model(abc.ABC):
         return hash(type(self))
 
 
-class KneeModel(Model):
-    """A knee-extensor model: the lower leg's angle ``φ`` (0 = full extension) and neural input ``n ∈ [0, 1]``."""
+MUSCLE_QUANTITIES = ("Ft", "lm", "lm_dot", "a", "n", "lt", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt", "Mt")
+"""The quantities one muscle–tendon unit has; the hamstrings' are these names with the suffix ``_h``."""
 
-    input_names = ("n",)
+UNITS = {**UNITS, **{f"{name}_h": UNITS[name] for name in MUSCLE_QUANTITIES}}
+
+
+class KneeModel(Model):
+    """A knee model: the lower leg's angle ``φ`` (0 = full extension) driven by the quadriceps (neural input
+    ``n ∈ [0, 1]``) and, with ``antagonist=True``, by the hamstrings too (input ``n_h``, spec antagonist.md).
+
+    A subclass writes one muscle–tendon unit (:meth:`muscle`: its states ``muscle_states``, their derivatives,
+    its tendon force and its outputs) in terms of the parameters it is given; the quadriceps are that unit with
+    :class:`~dynamics.parameters.KneeParameters`, the hamstrings the same unit with its
+    :class:`~dynamics.parameters.Hamstrings` view (path ``l0_h − r_h·φ``), and the joint
+    ``J·φ̈ = G − rp·Ft + r_h·Ft_h + Mp + Md`` (4.19 with the flexor's moment) joins them. Without the antagonist
+    the model is exactly the thesis' (the same expression graph, operation for operation).
+    """
+
+    base_name: ClassVar[str]
+    base_label: ClassVar[str]
+    muscle_states: ClassVar[tuple[str, ...]]
+    muscle_outputs: ClassVar[tuple[str, ...]]
+    """The unit's outputs (joint outputs are added): what :meth:`muscle` returns, in declaration order."""
     parameters_type = KneeParameters
     limit_state = "phi"
     uses_rho: ClassVar[bool] = True
 
+    def __init__(self, antagonist: bool = False) -> None:
+        self.antagonist = bool(antagonist)
+
+    @abc.abstractmethod
+    def muscle(self, xm: list[Any], phi: Expr, phi_dot: Expr, n: Expr, p: Any, s: Smoothing | None) -> tuple:
+        """``(derivatives of muscle_states, tendon force, outputs)`` of one muscle–tendon unit with parameters ``p``."""
+
+    # --- names, derived from the unit and the antagonist flag -------------------------------------------
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return f"{self.base_name}+hamstrings" if self.antagonist else self.base_name
+
+    @property
+    def label(self) -> str:  # type: ignore[override]
+        return f"{self.base_label} with hamstrings" if self.antagonist else self.base_label
+
+    @property
+    def state_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        hamstrings = tuple(f"{k}_h" for k in self.muscle_states) if self.antagonist else ()
+        return ("phi", "phi_dot", *self.muscle_states, *hamstrings)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        return ("n", "n_h") if self.antagonist else ("n",)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:  # type: ignore[override]
+        joint = ("Mt", "Mp", "Md", "G", "phi_ddot")
+        names = tuple(k for k in OUTPUT_ORDER if k in self.muscle_outputs or k in joint)
+        if self.antagonist:
+            names += tuple(f"{k}_h" for k in OUTPUT_ORDER if k in self.muscle_outputs) + ("Mt_h",)
+        return names
+
+    # --- the equations ----------------------------------------------------------------------------------
+    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
+        phi, phi_dot = x[0], x[1]
+        k = len(self.muscle_states)
+        xq, Ft, out = self.muscle([x[2 + i] for i in range(k)], phi, phi_dot, u[0], p, s)
+        xh: list[Expr] = []
+        flexor = None
+        if self.antagonist:
+            xh, Ft_h, out_h = self.muscle([x[2 + k + i] for i in range(k)], phi, phi_dot, u[1], Hamstrings(p), s)
+            flexor = p.r_h * Ft_h
+            out.update({f"{name}_h": v for name, v in out_h.items()})
+            out["Mt_h"] = flexor
+        out.update(
+            G=C.gravity_moment(phi, p),
+            Mp=C.passive_joint_moment(phi, p),
+            Md=C.joint_damping_moment(phi_dot, p),
+            Mt=p.rp * Ft,
+            phi_ddot=C.joint_acceleration(phi, phi_dot, Ft, p, flexor),
+        )
+        return [phi_dot, out["phi_ddot"], *xq, *xh], out
+
+    # --- states and bounds ------------------------------------------------------------------------------
     def rest_state(self, p: KneeParameters) -> np.ndarray:
-        """Active runs' initial state: at rest hanging, ``φ = π/2``, ``Ft = 0``, ``lm = lms``, ``a = 0``."""
-        return self._named_state(phi=math.pi / 2, lm=p.lms)
+        """Active runs' initial state: at rest hanging, ``φ = π/2``, ``Ft = 0``, ``lm = lms``, ``a = 0`` (and the
+        hamstrings likewise: ``Ft_h = 0``, ``lm_h = lms_h``)."""
+        return self._named_state(phi=math.pi / 2, lm=p.lms, lm_h=p.lms_h)
 
     def passive_state(self, p: KneeParameters, lm0: float | None = None) -> np.ndarray:
-        """Passive runs' initial state: full extension ``φ = 0``, ``lm = l0 − lts`` (or ``lm0``), rest 0."""
-        return self._named_state(lm=p.l0 - p.lts if lm0 is None else lm0)
+        """Passive runs' initial state: full extension ``φ = 0``, ``lm = l0 − lts`` (or ``lm0``), rest 0; the
+        hamstrings, stretched there, in their static balance ``Ft_h = Fp_h(lm_h)``, ``lm_h + lt_h(Ft_h) = l0_h``."""
+        values = {"lm": p.l0 - p.lts if lm0 is None else lm0}
+        if self.antagonist:
+            values["lm_h"], values["Ft_h"] = _static_fibre(Hamstrings(p))
+        return self._named_state(**values)
 
     def _named_state(self, **values: float) -> np.ndarray:
         return self.state(**{k: v for k, v in values.items() if k in self.state_names})
 
     def state_bounds(self, p: KneeParameters) -> dict[str, tuple[float, float]]:
-        """``φ ≥ 0`` (no hyperextension), ``0 ≤ a ≤ 1`` and, where ``lm`` is a state, the fibre-length range."""
+        """``φ ≥ 0`` (no hyperextension), ``0 ≤ a ≤ 1`` and, where ``lm`` is a state, the fibre-length range (and
+        the hamstrings' ``a_h`` and ``lm_h`` likewise)."""
         bounds = {"phi": (0.0, math.inf), "a": (0.0, 1.0), "lm": C.fibre_length_range(p)}
+        bounds.update({"a_h": (0.0, 1.0), "lm_h": C.fibre_length_range(Hamstrings(p))})
         return {k: v for k, v in bounds.items() if k in self.state_names}
 
     def check_parameters(self, p: KneeParameters) -> None:
@@ -200,6 +281,30 @@ class KneeModel(Model):
             raise ValueError(
                 f"KneeParameters.rho has no effect on the {self.name} model (rigid tendon); leave it at inf (off)"
             )
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(antagonist=True)" if self.antagonist else f"{type(self).__name__}()"
+
+    def __eq__(self, other: object) -> bool:
+        return type(self) is type(other) and self.antagonist == other.antagonist  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash((type(self), self.antagonist))
+
+
+OUTPUT_ORDER = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt", "Mt", "Mp", "Md", "G", "phi_ddot")
+"""The order of the knee models' outputs (each model declares the ones it has)."""
+
+
+def _static_fibre(p: Any) -> tuple[float, float]:
+    """Fibre length and tendon force of a unit at rest at its path length ``l0``: ``Fp(lm) = Ft``,
+    ``lm + lt(Ft) = l0``, solved on the fibre length (spec antagonist.md, passive initial state)."""
+    from scipy.optimize import brentq
+
+    def gap(lm: float) -> float:
+        return float(lm + C.tendon_length(C.parallel_force(lm, p), p) - p.l0)
+
+    return (lm := brentq(gap, 0.5 * p.lms, p.l0 - p.lts + 1e-9, xtol=1e-15)), float(C.parallel_force(lm, p))
 
 
 def _symbols(model: Model) -> tuple[Any, Any, Any, Any]:
@@ -213,13 +318,18 @@ def _tag(smoothing: Smoothing | None) -> str:
     return "exact" if smoothing is None else "smooth"
 
 
+def _fname(model: Model) -> str:
+    """The model's name as a CasADi function name (letters, digits, single underscores)."""
+    return model.name.replace("+", "_")
+
+
 @functools.cache
 def ode_function(model: Model, smoothing: Smoothing | None = None) -> ca.Function:
     """``casadi.Function`` ``(x, u, p) -> xdot`` of a model; ``p`` is the parameters' ``vector()``."""
     x, u, pv, p = _symbols(model)
     xdot, _ = model.evaluate(x, u, p, smoothing)
     return ca.Function(
-        f"{model.name}_ode_{_tag(smoothing)}", [x, u, pv], [ca.vertcat(*xdot)], ["x", "u", "p"], ["xdot"]
+        f"{_fname(model)}_ode_{_tag(smoothing)}", [x, u, pv], [ca.vertcat(*xdot)], ["x", "u", "p"], ["xdot"]
     )
 
 
@@ -234,7 +344,7 @@ def outputs_function(model: Model, smoothing: Smoothing | None = None) -> ca.Fun
             f"{model.name}.evaluate returns outputs {sorted(out)}, but the model declares {sorted(names)}"
         )
     return ca.Function(
-        f"{model.name}_outputs_{_tag(smoothing)}", [x, u, pv], [out[k] for k in names], ["x", "u", "p"], names
+        f"{_fname(model)}_outputs_{_tag(smoothing)}", [x, u, pv], [out[k] for k in names], ["x", "u", "p"], names
     )
 
 

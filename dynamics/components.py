@@ -265,7 +265,10 @@ def path_length(phi: Expr, p: Any) -> Expr:
     return p.l0 + p.rp * phi
 
 
-def joint_acceleration(phi: Expr, phi_dot: Expr, Ft: Expr, p: Any) -> Expr:
-    """Lower-leg equation of motion ``φ̈ = (G − rp·Ft + Mp + Md)/J`` [rad/s²] (spec 4.19, first row)."""
+def joint_acceleration(phi: Expr, phi_dot: Expr, Ft: Expr, p: Any, flexor: Expr | None = None) -> Expr:
+    """Lower-leg equation of motion ``φ̈ = (G − rp·Ft + Mp + Md)/J`` [rad/s²] (spec 4.19, first row), with the
+    antagonist's flexing moment ``r_h·Ft_h`` added when given (spec antagonist.md)."""
     moments = gravity_moment(phi, p) - p.rp * Ft + passive_joint_moment(phi, p)
+    if flexor is not None:
+        moments = moments + flexor
     return (moments + joint_damping_moment(phi_dot, p)) / p.J

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import components as C
-from ._outputs import OUTPUT_NAMES, joint_outputs, muscle_outputs
+from ._outputs import muscle_outputs
 from .base import KneeModel
 from .components import Expr, Smoothing
 
@@ -19,22 +19,19 @@ class Minimal(KneeModel):
     Smoothed, ``max(0, ·)`` becomes a smooth ramp of width ``Smoothing.force``.
     """
 
-    name = "minimal"
-    label = "minimal (3 states)"
-    state_names = ("phi", "phi_dot", "a")
-    output_names = tuple(name for name in OUTPUT_NAMES if name != "lt")
+    base_name = "minimal"
+    base_label = "minimal (3 states)"
+    muscle_states = ("a",)
+    muscle_outputs = ("Ft", "lm", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt")
     uses_rho = False
     smooth_note = "smoothed: cube root and saturation of Fv, Fl floor, Fp kinks, max(0, .) of Ft, tau switch"
 
-    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
-        phi, phi_dot, a = (x[i] for i in range(3))
-        n = u[0]
+    def muscle(self, xm: list[Any], phi: Expr, phi_dot: Expr, n: Expr, p: Any, s: Smoothing | None) -> tuple:
+        (a,) = xm
         lm = C.path_length(phi, p) - p.lts
         lm_dot = p.rp * phi_dot
         out = muscle_outputs(lm, lm_dot, a, 0.0, p, s)
         Ft = C.ramp(out["Fact"] + out["Fp"] + out["Fd"], None if s is None else s.force)
         out["Kt"] = C.tendon_stiffness(Ft, p, s)
-        out.update(joint_outputs(phi, phi_dot, Ft, p))
         out["Ft"] = Ft
-        xdot = [phi_dot, out["phi_ddot"], C.activation_rate(n, a, p, s)]
-        return xdot, out
+        return [C.activation_rate(n, a, p, s)], Ft, out

@@ -101,7 +101,29 @@ class KneeParameters(_Derived):
     J: float = _f(0.1832, "kg*m^2", "Table 4.1", "lower-leg moment of inertia")
     g: float = _f(9.8, "m/s^2", "Table 4.1", "gravity", strict=False)
     c: float = _f(0.01, "-", "Section 5", "reduced model's activation threshold for the passive branch")
-    rho: float = _f(math.inf, "-", "Section 7.3", "series-elastic modulation rho; inf = off")
+    rho: float = _f(math.inf, "-", "Section 7.3", "series-elastic modulation rho (both tendons); inf = off")
+    # the hamstrings (the antagonist, off unless a model is built with antagonist=True): lumped from OpenSim's
+    # gait2392 (Delp et al. 1990), Ward et al. 2009 and the quadriceps' curves normalised by Fmax and lengths
+    Fmax_h: float = _f(2333.0, "N", "gait2392 H:Q ratio x Fmax", "hamstrings maximum isometric force")
+    w_h: float = _f(0.643, "-", "as the quadriceps", "hamstrings width of the force-length curve")
+    lmopt_h: float = _f(0.1243, "m", "gait2392", "hamstrings optimal fibre length")
+    Vmax_h: float = _f(0.671, "m/s", "Winters & Stark rule", "hamstrings maximum shortening velocity")
+    tau_act_h: float = _f(0.0012, "s", "as the quadriceps", "hamstrings activation time constant")
+    tau_deact_h: float = _f(0.012, "s", "as the quadriceps", "hamstrings deactivation time constant")
+    kte_h: float = _f(3503.0, "1/m", "normalised quadriceps tendon", "hamstrings tendon exponential shape")
+    kti_h: float = _f(21523.0, "N/m", "normalised quadriceps tendon", "hamstrings tendon spring (toe region)")
+    kt_h: float = _f(439258.0, "N/m", "normalised quadriceps tendon", "hamstrings tendon spring (linear region)")
+    lts_h: float = _f(0.2739, "m", "gait2392", "hamstrings tendon slack length")
+    kc_h: float = _f(5.0, "N/m", "as the quadriceps", "hamstrings tendon resistance to compression")
+    kmi_h: float = _f(224.3, "N/m", "normalised quadriceps spring", "hamstrings parallel spring (exponential)")
+    kme_h: float = _f(69.75, "1/m", "normalised quadriceps spring", "hamstrings parallel exponential shape")
+    km_h: float = _f(2300.0, "N/m", "normalised quadriceps spring", "hamstrings parallel spring (linear)")
+    lms_h: float = _f(0.1243, "m", "lms_h = lmopt_h", "hamstrings passive muscle slack length")
+    lmc_h: float = _f(0.1620, "m", "quadriceps' lmc/lmopt", "hamstrings length where the parallel spring is linear")
+    Bm_h: float = _f(118.3, "N*s/m", "Bm*Vmax/Fmax held", "hamstrings parallel damping", strict=False)
+    Mm_h: float = _f(0.43, "kg", "Ward et al. 2009", "hamstrings mass")
+    r_h: float = _f(0.0342, "m", "gait2392 seated, mean 0-90 deg", "hamstrings moment arm (flexing)")
+    l0_h: float = _f(0.4519, "m", "l0_h - r_h*pi/2 = lmopt_h + lts_h", "hamstrings path length at full extension")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -125,6 +147,10 @@ class KneeParameters(_Derived):
             raise ValueError(f"KneeParameters.kt must be > kti = {self.kti:g} N/m, got {self.kt:g}")
         if not self.c < 1.0:
             raise ValueError(f"KneeParameters.c must be in (0, 1), got {self.c:g}")
+        if not self.lmc_h > self.lms_h:
+            raise ValueError(f"KneeParameters.lmc_h must be > lms_h = {self.lms_h:g} m, got {self.lmc_h:g}")
+        if not self.kt_h > self.kti_h:
+            raise ValueError(f"KneeParameters.kt_h must be > kti_h = {self.kti_h:g} N/m, got {self.kt_h:g}")
 
     # --- conveniences -------------------------------------------------------------------------------
     @classmethod
@@ -167,6 +193,31 @@ class KneeParameters(_Derived):
 
 PASSIVE_EP = 0.70
 """Joint damping of the thesis' passive runs [N·m·s/rad] (Table 7.1)."""
+
+
+HAMSTRINGS_NAMES = (
+    "Fmax", "w", "lmopt", "Vmax", "tau_act", "tau_deact", "kte", "kti", "kt", "lts", "kc",
+    "kmi", "kme", "km", "lms", "lmc", "Bm", "Mm", "l0",
+)  # fmt: skip
+"""The quadriceps parameters that have a hamstrings counterpart ``<name>_h`` (plus ``rp``, whose counterpart is the
+flexing moment arm ``r_h``)."""
+
+
+class Hamstrings(_Derived):
+    """The parameters seen by the hamstrings: each muscle and tendon name reads its ``_h`` value, ``rp`` reads
+    ``−r_h`` (the hamstrings' path ``l0_h − r_h·φ`` shortens as the knee flexes) and every other name (joint, ``c``,
+    ``rho``) the shared value; the derived constants follow by the same continuity rules. So the hamstrings are the
+    quadriceps' component equations with other numbers, never a second copy of an equation."""
+
+    def __init__(self, p: Any) -> None:
+        self._p = p
+
+    def __getattr__(self, name: str) -> Any:
+        if name in HAMSTRINGS_NAMES:
+            return getattr(self._p, f"{name}_h")
+        if name == "rp":
+            return -self._p.r_h
+        return getattr(self._p, name)
 
 
 class SymbolicParameters(_Derived):

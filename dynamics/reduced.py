@@ -8,7 +8,7 @@ from typing import Any
 import casadi as ca
 
 from . import components as C
-from ._outputs import OUTPUT_NAMES, joint_outputs, muscle_outputs
+from ._outputs import muscle_outputs
 from .base import KneeModel
 from .components import Expr, Smoothing
 
@@ -26,22 +26,22 @@ class Reduced(KneeModel):
     ``Smoothing.activation``.
     """
 
-    name = "reduced"
-    label = "reduced (4 states)"
-    state_names = ("phi", "phi_dot", "Ft", "a")
-    output_names = tuple(name for name in OUTPUT_NAMES if name != "Fd")
+    base_name = "reduced"
+    base_label = "reduced (4 states)"
+    muscle_states = ("Ft", "a")
+    muscle_outputs = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fl", "Fv", "Kt")
     smooth_note = (
         "smoothed: Fl floor, Fp and f kinks at lms/lmc, Kt and lt(Ft) switches at 0/Ftc, branch switch at "
         "a = c, tau switch, clip of a in exp(a/rho)"
     )
 
     def node_bounds(self, p: Any) -> dict[str, tuple[float, float]]:
-        """``Ft ≥ 0`` at the mesh nodes (between them the model stays defined: compression stiffness ``kc``)."""
-        return {"Ft": (0.0, math.inf)}
+        """``Ft ≥ 0`` (and ``Ft_h ≥ 0``) at the mesh nodes (between them the model stays defined: compression
+        stiffness ``kc``)."""
+        return {name: (0.0, math.inf) for name in ("Ft", "Ft_h") if name in self.state_names}
 
-    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
-        phi, phi_dot, Ft, a = (x[i] for i in range(4))
-        n = u[0]
+    def muscle(self, xm: list[Any], phi: Expr, phi_dot: Expr, n: Expr, p: Any, s: Smoothing | None) -> tuple:
+        Ft, a = xm
         eps_a = None if s is None else s.activation
         lt = C.tendon_length(Ft, p, s)
         lm = C.path_length(phi, p) - lt
@@ -59,7 +59,5 @@ class Reduced(KneeModel):
         Ft_dot = C.tendon_force_rate(K, p.rp * phi_dot - lm_dot)
         out = muscle_outputs(lm, lm_dot, a, Ft, p, s)
         del out["Fd"]  # no parallel damping in this model
-        out.update(joint_outputs(phi, phi_dot, Ft, p))
         out.update(Ft=Ft, lt=lt)
-        xdot = [phi_dot, out["phi_ddot"], Ft_dot, C.activation_rate(n, a, p, s)]
-        return xdot, out
+        return [Ft_dot, C.activation_rate(n, a, p, s)], Ft, out

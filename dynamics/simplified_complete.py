@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import components as C
-from ._outputs import OUTPUT_NAMES, joint_outputs, muscle_outputs
+from ._outputs import muscle_outputs
 from .base import KneeModel
 from .components import Expr, Smoothing
 
@@ -17,23 +17,20 @@ class SimplifiedComplete(KneeModel):
     a state. ``Kt`` is reported as ``Kt(Ft)`` (3.2) for comparison; the model itself does not use it.
     """
 
-    name = "simplified_complete"
-    label = "simplified complete (5 states)"
-    state_names = ("phi", "phi_dot", "lm", "lm_dot", "a")
-    output_names = OUTPUT_NAMES
+    base_name = "simplified_complete"
+    base_label = "simplified complete (5 states)"
+    muscle_states = ("lm", "lm_dot", "a")
+    muscle_outputs = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt")
     smooth_note = (
         "smoothed: cube root and saturation of Fv, Fl floor, Fp kinks at lms/lmc, Ft(lt) kink at lts, "
         "tau switch, clip of a in exp(a/rho)"
     )
 
-    def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:
-        phi, phi_dot, lm, lm_dot, a = (x[i] for i in range(5))
-        n = u[0]
+    def muscle(self, xm: list[Any], phi: Expr, phi_dot: Expr, n: Expr, p: Any, s: Smoothing | None) -> tuple:
+        lm, lm_dot, a = xm
         lt = C.path_length(phi, p) - lm
         Ft = C.series_modulation(a, p, s) * C.tendon_force(lt, p, s)
         out = muscle_outputs(lm, lm_dot, a, Ft, p, s)
         lm_ddot = C.fibre_acceleration(Ft, out["Fact"], out["Fp"], out["Fd"], p)
-        out.update(joint_outputs(phi, phi_dot, Ft, p))
         out.update(Ft=Ft, lt=lt)
-        xdot = [phi_dot, out["phi_ddot"], lm_dot, lm_ddot, C.activation_rate(n, a, p, s)]
-        return xdot, out
+        return [lm_dot, lm_ddot, C.activation_rate(n, a, p, s)], Ft, out

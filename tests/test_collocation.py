@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from dynamics import KneeModel, KneeParameters
+from dynamics import KneeParameters, Model
 from ocp import (
     LGR,
     SCHEMES,
@@ -39,12 +39,21 @@ DISTANCE = 1.0
 QUIET = IpoptSettings(print_level=0)
 
 
-class _SecondOrder(KneeModel):
-    """A toy ``φ̈ = acceleration(φ, n)`` on the knee's state names; its one output is ``phi_ddot``."""
+class _SecondOrder(Model):
+    """A toy ``φ̈ = acceleration(φ, n)`` on the knee's state names and parameters; its one output is ``phi_ddot``;
+    ``φ ≥ 0`` as for the knee."""
 
     state_names = ("phi", "phi_dot")
+    input_names = ("n",)
     output_names = ("phi_ddot",)
-    uses_rho = False
+    parameters_type = KneeParameters
+    limit_state = "phi"
+
+    def rest_state(self, p):
+        return np.array([DISTANCE, 0.0])
+
+    def state_bounds(self, p):
+        return {"phi": (0.0, math.inf)}
 
     def acceleration(self, phi, n):
         raise NotImplementedError

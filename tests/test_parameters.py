@@ -17,9 +17,9 @@ ALL = [f.name for f in FIELDS]
 
 def test_field_classes_are_as_documented():
     # The >= 0 fields are the ones that may be switched off; phi1, phi2 are unbounded angles.
-    assert sorted(NON_NEGATIVE) == sorted(["Bm", "Ep", "k1", "k2", "k3", "k4", "g"])
+    assert sorted(NON_NEGATIVE) == sorted(["Bm", "Ep", "k1", "k2", "k3", "k4", "g", "Bm_h"])
     assert set(ALL) - set(STRICT) - set(NON_NEGATIVE) == {"phi1", "phi2"}
-    assert len(ALL) == 33
+    assert len(ALL) == 33 + 20  # the thesis' 33 and the hamstrings' 20 (spec antagonist.md)
 
 
 @pytest.mark.parametrize("name", STRICT)
