@@ -23,11 +23,13 @@ The tools:
   start-up against ``F``), the same state scales as ours (rockit's ``state(scale=...)``), piecewise-constant
   control, IPOPT with ``expand: True`` and L-BFGS like ours (``rockit-exact`` in ``--tools`` adds a run with
   rockit's default exact Hessian).
-* ``opty``: our smoothed minimal and complete models re-written in SymPy below, backward Euler on ``N + 1``
-  nodes, a free node interval ``h`` (``T = N·h``), IPOPT through cyipopt (L-BFGS; opty has no exact Hessian).
-  The SymPy models are checked against ``ode_function(model, s)`` before use (random states and
-  states inside every smoothing window, relative error < 1e-9), and opty's compiled constraint function is
-  checked against backward-Euler residuals of ``F``; a model that disagrees is not benchmarked.
+* ``opty``: our smoothed minimal and complete models in SymPy, generated from ``ode_function(model, s)`` by
+  ``benchmarks/casadi_to_sympy.py`` (its SX instructions translated one by one: the same expression graph, the
+  parameters as numbers), backward Euler on ``N + 1`` nodes, a free node interval ``h`` (``T = N·h``), IPOPT
+  through cyipopt (L-BFGS; opty has no exact Hessian). The SymPy models are checked against
+  ``ode_function(model, s)`` before use (random states and states inside every smoothing window, relative
+  error < 1e-9), and opty's compiled constraint function is checked against backward-Euler residuals of ``F``;
+  a model that disagrees is not benchmarked.
 
 Every tool starts from the same initial guess: our default simulation guess (a full-activation burst whose
 length is found so that the leg just reaches ``φ = 0``), computed once per ``(model, N)``; ours computes it again
@@ -60,14 +62,13 @@ import sys
 import tempfile
 import time
 import traceback
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from dynamics import MODELS, KneeParameters, PiecewiseConstant, Smoothing, ode_function, outputs_function, simulate
+from dynamics import MODELS, KneeParameters, PiecewiseConstant, ode_function, outputs_function, simulate
 from dynamics.simulate import STATE_SCALE
 from ocp import CollocationOptions, SolveFailed, replay, solve, transcribe
 from ocp.atomic import write_atomic
@@ -281,98 +282,29 @@ def check_rockit_ode(ocp: Any, F: ca.Function, model: Any) -> None:
             raise RuntimeError(f"rockit's ODE differs from ode_function at x={x}, n={n}: {got} vs {ref}")
 
 
-# --- opty: the smoothed models in SymPy -----------------------------------------------------------------
-#
-# The four primitives of dynamics/components.py with the same compact-support polynomials. They are written
-# with Min/Max clamps and no Piecewise: nested Piecewise (a primitive of an expression that already holds
-# one) makes SymPy rewrite every condition into nested ITEs, and the expression grows beyond what SymPy
-# can differentiate (180 000 operations and a RecursionError for the minimal model). The clamped forms are
-# equal to the Piecewise definitions everywhere:
-#   ramp(x) = 2ε·u⁴(5/2 − 3u + u²) + max(x − ε, 0),  u = clamp((x/ε + 1)/2, 0, 1)   (= x for x ≥ ε: inner = ε)
-#   step(x) = u³(10 − 15u + 6u²)
-#   cbrt(x) = ε^⅓·t(14 − 7t² + 2t⁴)/9 + x/max(|x|, ε)·(max(|x|, ε)^⅓ − ε^⅓),  t = clamp(x/ε, −1, 1)
-# (inside |x| < ε the second term is 0; outside, the first is ±ε^⅓ and the sum is sign(x)·|x|^⅓).
+# --- opty: the smoothed models in SymPy, generated from ode_function -----------------------------------------
+
+BENCH_MODELS = ("complete", "minimal")
+"""The models ``--models`` offers: :func:`check_states` knows their state layouts."""
 
 
-def _sympy():
-    import sympy as sm
-
-    return sm
-
-
-def s_clamp(x: Any, lo: float, hi: float) -> Any:
-    sm = _sympy()
-    return sm.Min(sm.Max(x, lo), hi)
+def control_inputs(F: ca.Function) -> list[tuple[str, int]]:
+    """Name and size of each input of ``F`` other than the states ``x`` and the parameters ``p``."""
+    return [(F.name_in(i), F.size1_in(i)) for i in range(F.n_in()) if F.name_in(i) not in ("x", "p")]
 
 
-def s_ramp(x: Any, eps: float) -> Any:
-    sm = _sympy()
-    u = s_clamp((x / eps + 1) / 2, 0, 1)
-    return 2 * eps * u**4 * (sm.Rational(5, 2) + u * (-3 + u)) + sm.Max(x - eps, 0)
+def sympy_ode(F: ca.Function, states: list[Any], controls: list[list[Any]]) -> list[Any]:
+    """``F(x, u, p)`` of ``ode_function`` as SymPy expressions of ``states`` and ``controls`` (one list per entry
+    of :func:`control_inputs`), the parameters as numbers; translated instruction by instruction."""
+    from casadi_to_sympy import casadi_to_sympy
 
-
-def s_step(x: Any, eps: float) -> Any:
-    u = s_clamp((x / eps + 1) / 2, 0, 1)
-    return u**3 * (10 + u * (-15 + 6 * u))
-
-
-def s_clip(x: Any, lo: Any, hi: Any, eps: float) -> Any:
-    return lo + s_ramp(x - lo, eps) - s_ramp(x - hi, eps)
-
-
-def s_cbrt(x: Any, eps: float) -> Any:
-    sm = _sympy()
-    third = sm.Rational(1, 3)
-    t = s_clamp(x / eps, -1, 1)
-    big = sm.Max(sm.Abs(x), eps)
-    return eps**third * t * (14 + t * t * (-7 + 2 * t * t)) / 9 + x / big * (big**third - eps**third)
-
-
-def s_muscle(lm: Any, lm_dot: Any, a: Any, p: KneeParameters, s: Smoothing) -> dict[str, Any]:
-    """Fl, Fv, Fact, Fp, Fd (spec 2.1, 2.4, 2.7, 3.3, 3.4), smoothed as in dynamics/components.py."""
-    sm = _sympy()
-    Fl = s_ramp(1 - ((lm / p.lmopt - 1) / p.w) ** 2, s.velocity)
-    Fv = 1 + s_cbrt(s_clip(lm_dot / p.Vmax, -1, 1, s.velocity), s.velocity)
-    u = s_clip(lm - p.lms, 0, p.lmc - p.lms, s.length)
-    Fp = p.kmi / p.kme * (sm.exp(p.kme * u) - 1) + p.km * s_ramp(lm - p.lmc, s.length)
-    return {"Fl": Fl, "Fv": Fv, "Fact": p.Fmax * a * Fl * Fv, "Fp": Fp, "Fd": p.Bm * lm_dot}
-
-
-def s_joint_acceleration(phi: Any, phi_dot: Any, Ft: Any, p: KneeParameters) -> Any:
-    sm = _sympy()
-    G = p.m * p.g * p.rcm * sm.sin(math.pi / 2 - phi)
-    Mp = p.k1 * sm.exp(-p.k2 * (phi - p.phi1)) - p.k3 * sm.exp(-p.k4 * (p.phi2 - phi))
-    return (G - p.rp * Ft + Mp - p.Ep * phi_dot) / p.J
-
-
-def s_activation_rate(n: Any, a: Any, p: KneeParameters, s: Smoothing) -> Any:
-    on = s_step(n - a, s.activation)
-    return (n - a) * (on / p.tau_act + (1 - on) / p.tau_deact)
-
-
-def sympy_minimal(x: list[Any], n: Any, p: KneeParameters, s: Smoothing) -> list[Any]:
-    """Minimal model (spec 6.12): rigid tendon, ``Ft = max(0, Fact + Fp + Fd)`` smoothed with ``s.force``."""
-    phi, phi_dot, a = x
-    lm = p.l0 + p.rp * phi - p.lts
-    mus = s_muscle(lm, p.rp * phi_dot, a, p, s)
-    Ft = s_ramp(mus["Fact"] + mus["Fp"] + mus["Fd"], s.force)
-    return [phi_dot, s_joint_acceleration(phi, phi_dot, Ft, p), s_activation_rate(n, a, p, s)]
-
-
-def sympy_complete(x: list[Any], n: Any, p: KneeParameters, s: Smoothing) -> list[Any]:
-    """Complete model (spec 4.19): tendon force and fibre length, velocity as states."""
-    sm = _sympy()
-    phi, phi_dot, Ft, lm, lm_dot, a = x
-    mus = s_muscle(lm, lm_dot, a, p, s)
-    Ftc = (p.kt - p.kti) / p.kte
-    Kt = p.kc + s_step(Ft, s.force) * (p.kti + p.kte * s_clip(Ft, 0, Ftc, s.force) - p.kc)
-    modulation = 1 if math.isinf(p.rho) else sm.exp(s_clip(a, 0, 1, s.activation) / p.rho)
-    Ft_dot = modulation * Kt * (p.rp * phi_dot - lm_dot)
-    lm_ddot = (Ft - mus["Fact"] - mus["Fp"] - mus["Fd"]) / p.Mm
-    return [phi_dot, s_joint_acceleration(phi, phi_dot, Ft, p), Ft_dot, lm_dot, lm_ddot, s_activation_rate(n, a, p, s)]
-
-
-SYMPY_MODELS: dict[str, Callable[..., list[Any]]] = {"minimal": sympy_minimal, "complete": sympy_complete}
+    given = iter(controls)
+    args = [
+        states if F.name_in(i) == "x" else KneeParameters().vector() if F.name_in(i) == "p" else next(given)
+        for i in range(F.n_in())
+    ]
+    (xdot,) = casadi_to_sympy(F, args)
+    return list(xdot)
 
 
 def check_states(model_name: str, rng: np.random.Generator) -> list[tuple[np.ndarray, float]]:
@@ -437,19 +369,22 @@ def check_states(model_name: str, rng: np.random.Generator) -> list[tuple[np.nda
 
 
 def verify_sympy_model(model_name: str) -> tuple[float, int]:
-    """Largest relative difference of the SymPy model from ``ode_function(model, s)`` (the problem's smoothing).
+    """Largest relative difference of the generated SymPy model from ``ode_function(model, s)`` (the problem's
+    smoothing) at :func:`check_states`. Raises if it exceeds the tolerance."""
+    import sympy as sm
 
-    Raises if it exceeds the tolerance."""
-    sm = _sympy()
     model, p, s = MODELS[model_name], KneeParameters(), min_time_smoothing(model_name)
-    xs = sm.symbols(f"x0:{model.n_states}", real=True)
-    n = sm.Symbol("n", real=True)
-    f_sym = sm.lambdify([xs, n], SYMPY_MODELS[model_name](list(xs), n, p, s), "numpy")
     F = ode_function(model, s)
+    if [size for _, size in control_inputs(F)] != [1]:
+        raise ValueError(f"{F.name()} has inputs {control_inputs(F)}; this benchmark drives one scalar input")
+    xs = list(sm.symbols(f"x0:{model.n_states}", real=True))
+    us = [list(sm.symbols(f"{name}_0:{size}", real=True)) for name, size in control_inputs(F)]
+    f_sym = sm.lambdify([xs, *us], sympy_ode(F, xs, us), "numpy", cse=True)
     worst, states = 0.0, check_states(model_name, np.random.default_rng(0))
     for x, u in states:
         ref = np.asarray(F(x, u, p.vector())).ravel()
-        got = np.array([float(v) for v in f_sym(x, u)])
+        with np.errstate(all="ignore"):  # numpy's select evaluates the unselected pieces too
+            got = np.array([float(v) for v in f_sym(x, [u])])
         err = float(np.max(np.abs(got - ref) / np.maximum(1.0, np.abs(ref))))
         worst = max(worst, err)
         if not err <= CHECK_TOL:
@@ -493,8 +428,10 @@ def run_opty(case: Case, repeats: int) -> Row:
     t = sm.Symbol("t", real=True)
     h = sm.Symbol("h", positive=True)
     states = [sm.Function(name)(t) for name in model.state_names]
-    n = sm.Function("n")(t)
-    rhs = SYMPY_MODELS[case.model_name](states, n, p, s)
+    F = ode_function(model, s)
+    ((input_name, _),) = control_inputs(F)  # one scalar input (verify_sympy_model checked it)
+    n = sm.Function(input_name)(t)
+    rhs = sympy_ode(F, states, [[n]])
     eom = sm.Matrix([x.diff(t) - r for x, r in zip(states, rhs, strict=True)])
     x0 = case.problem.initial_state()
     inst = [x.func(0 * h) - float(v) for x, v in zip(states, x0, strict=True)]
@@ -724,7 +661,7 @@ def write_plot(path: str, rows: list[Row], models: list[str]) -> None:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--models", nargs="+", default=["minimal", "complete"], choices=sorted(SYMPY_MODELS))
+    ap.add_argument("--models", nargs="+", default=["minimal", "complete"], choices=BENCH_MODELS)
     ap.add_argument("--nodes", nargs="+", type=int, default=[50, 100, 200], help="mesh intervals N")
     ap.add_argument("--repeats", type=int, default=3, help="solves per (tool, model, N); the median is reported")
     ap.add_argument("--tools", nargs="+", default=list(DEFAULT_TOOLS), choices=TOOLS)

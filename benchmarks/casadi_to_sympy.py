@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sm
 from sympy.codegen.cfunctions import expm1, hypot, log1p
 from sympy.core.containers import Tuple
-from sympy.functions.elementary.piecewise import ExprCondPair
+from sympy.functions.elementary import piecewise as sympy_piecewise
 
 FLOAT_DIGITS = 17
 """Significant digits of the SymPy ``Float`` of each numeric constant."""
@@ -94,6 +94,14 @@ COVERED_OPS: frozenset[str] = frozenset(OP_NAMES[op] for op in (*_UNARY, *_BINAR
 """Names of the CasADi operations this module translates."""
 
 
+class ExprCondPair(sympy_piecewise.ExprCondPair):
+    """SymPy's ``(expression, condition)`` pair of a ``Piecewise``, built as given: SymPy's folds and rewrites a
+    condition that holds a ``Piecewise`` (see :class:`Piecewise`), also when an expression is rebuilt."""
+
+    def __new__(cls, expr: Any, cond: Any) -> Any:
+        return Tuple.__new__(cls, sm.sympify(expr), sm.true if cond is True else sm.false if cond is False else cond)
+
+
 class Piecewise(sm.Piecewise):
     """SymPy's ``Piecewise`` (``if_else_zero(c, x)`` is ``Piecewise((x, c), (0, True))``) built without its rewriting
     of conditions that hold piecewise expressions into nested ``ITE``.
@@ -109,7 +117,7 @@ class Piecewise(sm.Piecewise):
         for expr, cond in args:
             if cond is sm.false or cond is False:
                 continue
-            kept.append(Tuple.__new__(ExprCondPair, sm.sympify(expr), sm.true if cond is True else cond))
+            kept.append(ExprCondPair(expr, cond))
             if kept[-1].cond is sm.true:
                 break
         if not kept:
