@@ -404,16 +404,45 @@ def opty_available() -> str | None:
 
 def _patch_opty_printer() -> None:
     """opty's C printer appends ``_`` to every printed function, which breaks ``Heaviside`` (the derivative of
-    Min/Max) and prints ``false``/``true`` undeclared; print both as plain C expressions."""
+    Min/Max) and prints ``false``/``true`` undeclared; print both as plain C expressions. It also declares each
+    common subexpression as ``double <assignment>``, which SymPy prints as an ``if`` statement when the value is
+    a ``Piecewise`` (the generated models' ``if_else``); print those assignments with C's conditional operator.
+    Comparisons get a zero derivative and ``DiracDelta`` (the derivative of ``sign``) prints as 0, as in CasADi."""
     import opty.utils as ou
+    import sympy as sm
 
     def heaviside(self: Any, expr: Any) -> str:
         arg = self._print(expr.args[0])
         return f"(({arg}) > 0 ? 1.0 : (({arg}) < 0 ? 0.0 : 0.5))"
 
+    def conditional(self: Any, expr: Any) -> str:
+        text = "NAN"
+        for value, cond in reversed(expr.args):
+            text = (
+                f"({self._print(value)})"
+                if cond is sm.true
+                else f"(({self._print(cond)}) ? ({self._print(value)}) : {text})"
+            )
+        return text
+
+    assignment = ou.OptyC99CodePrinter._print_Assignment
+
+    def assign(self: Any, expr: Any) -> str:
+        if isinstance(expr.rhs, sm.Piecewise):
+            return f"{self._print(expr.lhs)} = {conditional(self, expr.rhs)};"
+        return assignment(self, expr)
+
     ou.OptyC99CodePrinter._print_Heaviside = heaviside
     ou.OptyC99CodePrinter._print_BooleanFalse = lambda self, expr: "0"
     ou.OptyC99CodePrinter._print_BooleanTrue = lambda self, expr: "1"
+    ou.OptyC99CodePrinter._print_Piecewise = conditional
+    ou.OptyC99CodePrinter._print_DiracDelta = lambda self, expr: "0.0"  # sign's derivative, 0 as in CasADi's
+    # opty's Jacobian differentiates every common subexpression, the conditions too: a comparison's derivative is
+    # 0 (where it is defined), as in CasADi's differentiation of the same function
+    sm.core.relational.Relational.diff = lambda self, *symbols, **kwargs: sm.S.Zero
+    if not getattr(assignment, "_bench_patched", False):
+        assign._bench_patched = True  # type: ignore[attr-defined]
+        ou.OptyC99CodePrinter._print_Assignment = assign
 
 
 def run_opty(case: Case, repeats: int) -> Row:
