@@ -69,10 +69,10 @@ import casadi as ca
 import numpy as np
 
 from dynamics import MODELS, KneeParameters, PiecewiseConstant, ode_function, outputs_function, simulate
-from dynamics.simulate import STATE_SCALE
-from ocp import CollocationOptions, SolveFailed, replay, solve, transcribe
+from dynamics.components import fibre_length_range
+from ocp import CollocationOptions, IpoptSettings, SimulatedGuess, SolveFailed, UniformMesh, replay, solve, transcribe
 from ocp.atomic import write_atomic
-from ocp.guess import Guess, simulation_guess
+from ocp.guess import Guess
 from problems.min_time import min_time_extension, min_time_smoothing
 
 TOOLS = ("ours", "rockit", "opty", "rockit-exact")
@@ -118,8 +118,8 @@ class Case:
 def make_case(model_name: str, N: int) -> Case:
     problem = min_time_extension(model_name)
     started = time.perf_counter()
-    trans = transcribe(problem, CollocationOptions(n_intervals=N))
-    guess = simulation_guess(trans)
+    trans = transcribe(problem, CollocationOptions(n_intervals=N, mesh=UniformMesh()))
+    guess = SimulatedGuess().make(trans, None)
     return Case(model_name, N, problem, guess, trans.point_times(guess.T), time.perf_counter() - started)
 
 
@@ -162,7 +162,7 @@ def quiet_fds():
 
 def run_ours(case: Case, repeats: int) -> Row:
     row = Row("ours", case.model_name, case.N, "lgr-3")
-    opts = CollocationOptions(n_intervals=case.N, print_level=0)
+    opts = CollocationOptions(n_intervals=case.N, ipopt=IpoptSettings(print_level=0))
     builds, solves, sol = [], [], None
     for _ in range(repeats):
         started = time.perf_counter()
@@ -205,7 +205,7 @@ def run_rockit(case: Case, repeats: int, hessian: str) -> Row:
     F = ode_function(model, prob.smoothing)
     started = time.perf_counter()
     ocp = Ocp(T=FreeTime(0.3))
-    xs = [ocp.state(scale=STATE_SCALE[s]) for s in model.state_names]
+    xs = [ocp.state(scale=model.scale(s)) for s in model.state_names]
     u = ocp.control()
     X = ca.vertcat(*xs)
     xdot = F(X, u, ca.DM(p.vector()))
@@ -222,7 +222,7 @@ def run_rockit(case: Case, repeats: int, hessian: str) -> Row:
     ocp.subject_to(0 <= (xs[ia] <= 1), grid="integrator_roots")
     if "lm" in model.state_names:
         il = model.index("lm")
-        lo, hi = p.lmopt * (1.0 - 0.95 * p.w), p.lmopt * (1.0 + 0.95 * p.w)
+        lo, hi = fibre_length_range(p)
         ocp.subject_to(lo <= (xs[il] <= hi))
         ocp.subject_to(lo <= (xs[il] <= hi), grid="integrator_roots")
     ft = prob.final_time
@@ -237,7 +237,7 @@ def run_rockit(case: Case, repeats: int, hessian: str) -> Row:
     ocp.set_initial(ocp.T, g.T)
     for i, x in enumerate(xs):
         ocp.set_initial(x, ca.interpolant(f"guess_{i}", "linear", [case.point_times], g.X[i])(ocp.t))
-    ocp.set_initial(u, np.asarray(g.U, dtype=float))
+    ocp.set_initial(u, np.asarray(g.U, dtype=float)[0])
     setup = time.perf_counter() - started
 
     check_rockit_ode(ocp, F, model)
@@ -271,7 +271,7 @@ def check_rockit_ode(ocp: Any, F: ca.Function, model: Any) -> None:
     rng = np.random.default_rng(1)
     pv = KneeParameters().vector()
     for _ in range(20):
-        x = np.array([rng.uniform(-1, 1) * STATE_SCALE[s] for s in model.state_names])
+        x = np.array([rng.uniform(-1, 1) * model.scale(s) for s in model.state_names])
         x[model.index("a")] = rng.uniform(0, 1)
         if "lm" in model.state_names:
             x[model.index("lm")] = rng.uniform(0.06, 0.15)
@@ -469,7 +469,7 @@ def run_opty(case: Case, repeats: int) -> Row:
     bounds = {states[model.index("phi")]: (0.0, 10.0), states[model.index("a")]: (0.0, 1.0), n: (0.0, 1.0)}
     bounds[h] = (ft.lower / N, ft.upper / N)
     if "lm" in model.state_names:
-        bounds[states[model.index("lm")]] = (p.lmopt * (1.0 - 0.95 * p.w), p.lmopt * (1.0 + 0.95 * p.w))
+        bounds[states[model.index("lm")]] = fibre_length_range(p)
 
     def obj(free: np.ndarray) -> float:
         return N * free[-1]
@@ -491,7 +491,7 @@ def run_opty(case: Case, repeats: int) -> Row:
 
     # the shared guess at the nodes (the first LGR point of each interval is the mesh node)
     Xn = np.asarray(g.X)[:, :: (case.point_times.size - 1) // N]
-    U = np.asarray(g.U, dtype=float)
+    U = np.asarray(g.U, dtype=float)[0]
     free0 = np.concatenate([Xn.ravel(), [U[0]], U, [g.T / N]])
     solves, sol, info = [], None, {}
     for _ in range(repeats):
@@ -522,7 +522,7 @@ def check_opty_constraints(prob: Any, model: Any, N: int) -> None:
     """opty's compiled constraints equal backward-Euler residuals ``(x_k − x_{k−1})/h − F(x_k, n_k)`` of ours."""
     rng = np.random.default_rng(2)
     ns = model.n_states
-    X = np.array([rng.uniform(-1, 1, N + 1) * STATE_SCALE[s] for s in model.state_names])
+    X = np.array([rng.uniform(-1, 1, N + 1) * model.scale(s) for s in model.state_names])
     X[model.index("a")] = rng.uniform(0, 1, N + 1)
     if "lm" in model.state_names:
         X[model.index("lm")] = rng.uniform(0.06, 0.15, N + 1)
