@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -19,16 +19,39 @@ from ocp import OcpProblem
 
 from .max_force import VARIANTS, guess_controls, max_tendon_force
 from .min_time import min_time_extension
+from .settings import ProblemSettings
 
 ALTERNATIVE_BURSTS = (0.15, 0.3, 0.1, 0.25, 0.2)
 """Burst lengths [s] of the multi-start's first alternatives, tried in this order after a problem's own guesses."""
+
+
+DEFAULT_SETTINGS = ProblemSettings()
+"""No target angle, no extra bounds, no effort: the problem exactly as its factory defines it."""
+
+
+class ProblemFactory(Protocol):
+    """``build(model, params, variant, t_final, settings)``: the :class:`~ocp.OcpProblem` of a registered problem.
+
+    ``settings`` (:class:`~problems.settings.ProblemSettings`) holds what a user may add to any problem; a factory
+    refuses, with ``ValueError``, a setting its problem has no use for (a target angle for max-force).
+    """
+
+    def __call__(
+        self,
+        model: str,
+        params: KneeParameters,
+        variant: str,
+        t_final: float | None,
+        settings: ProblemSettings = DEFAULT_SETTINGS,
+    ) -> OcpProblem: ...
 
 
 @dataclass(frozen=True)
 class ProblemEntry:
     """One registered problem: its factory, the sense of its objective, its mesh grading and default guesses.
 
-    ``build(model, params, variant, t_final)`` returns the :class:`~ocp.OcpProblem`; ``grading(variant)`` is the
+    ``build(model, params, variant, t_final, settings)`` returns the :class:`~ocp.OcpProblem` (see
+    :class:`ProblemFactory`); ``grading(variant)`` is the
     first/last interval length ratio of its mesh; ``first_guesses(variant)`` the guesses a default solve tries;
     ``always_multistart`` says that even one start is reported as a multi-start (max-force always was).
     """
@@ -36,7 +59,7 @@ class ProblemEntry:
     name: str
     variants: tuple[str, ...]
     objective_label: str
-    build: Callable[[str, KneeParameters, str, float | None], OcpProblem]
+    build: ProblemFactory
     grading: Callable[[str], float]
     first_guesses: Callable[[str], list[Any]]
     always_multistart: bool
@@ -46,12 +69,28 @@ class ProblemEntry:
         return len(self.first_guesses(variant))
 
 
-def _min_time(model: str, params: KneeParameters, variant: str, t_final: float | None) -> OcpProblem:
-    return min_time_extension(model, params)
+def _min_time(
+    model: str,
+    params: KneeParameters,
+    variant: str,
+    t_final: float | None,
+    settings: ProblemSettings = DEFAULT_SETTINGS,
+) -> OcpProblem:
+    """Min-time extension to ``φ(T) = settings.target_angle``, with the settings' bounds and effort."""
+    return settings.apply(min_time_extension(model, params, target_phi=settings.target_angle))
 
 
-def _max_force(model: str, params: KneeParameters, variant: str, t_final: float | None) -> OcpProblem:
-    return max_tendon_force(model, params, variant=variant, t_final=t_final)
+def _max_force(
+    model: str,
+    params: KneeParameters,
+    variant: str,
+    t_final: float | None,
+    settings: ProblemSettings = DEFAULT_SETTINGS,
+) -> OcpProblem:
+    """Max-force of ``variant``, with the settings' bounds and effort; it has no target angle."""
+    if settings.target_angle != 0.0:
+        raise ValueError(f"a target angle is a min-time setting; max-force has none (got {settings.target_angle:g})")
+    return settings.apply(max_tendon_force(model, params, variant=variant, t_final=t_final))
 
 
 PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(

@@ -9,13 +9,17 @@ from ocp import SolveFailed, replay
 from ocp.replay import ReplayReport
 from ocp.solution import Solution
 
+from .settings import effort_integral, effort_weight
+
 REPLAY_COLUMNS = ("phi_backoff", "replay_final_angle", "replay_final_angle_error", "replay_min_angle")
 """The guard's back-off and the replay's figures, the last columns of every study table (see :func:`study_row`)."""
 
 
 def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[str, Any]:
-    """Problem, mesh, IPOPT's record, the optimum's peak tendon force and the replay's deviations."""
+    """Problem, mesh, IPOPT's record, the optimum's peak tendon force, the path bounds and terminal conditions
+    imposed, the effort weight ``W`` and ``∫Σu² dt``, and the replay's deviations."""
     peak, t_peak = solution.peak("Ft")
+    problem = solution.problem
     out: dict[str, Any] = {
         "problem": solution.problem.name,
         "model": solution.model.name,
@@ -33,6 +37,10 @@ def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[st
         "t_peak_tendon_force": t_peak,
         "params_changed": solution.problem.params.changes(),
         "smoothing": solution.problem.model.smooth_note,
+        "terminal": dict(problem.terminal),
+        "bounds": {name: list(bound) for name, bound in problem.bounds.items()},
+        "effort": effort_weight(problem.objective, problem.model.input_names),
+        "effort_integral": effort_integral(solution),
     }
     if report is not None:
         out["replay"] = report.summary()

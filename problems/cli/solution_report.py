@@ -32,6 +32,13 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
         f"max |dphi| {rs['max_angle_error']:.2e} rad, rms {rs['rms_angle_error']:.2e} rad, "
         f"min phi {rs['min_angle']:.2e} rad"
     )
+    if summary["effort"] > 0 or getattr(args, "bound", None):
+        bounds = summary["bounds"].items()
+        shown = ", ".join(f"{n} in [{_side(lo, '-inf')}, {_side(hi, 'inf')}]" for n, (lo, hi) in bounds)
+        print(
+            f"  effort W = {summary['effort']:g}, integral of sum u^2 dt = {summary['effort_integral']:.6g} s; "
+            f"bounds: {shown or 'none'}"
+        )
     if solution.phi_backoff > 0:
         print(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
     if len(solution.stages) > 1:
@@ -47,6 +54,10 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
         plot_solution(solution, report, args.plot)
         print(f"  plot {args.plot}")
     return 0
+
+
+def _side(value: float | None, none: str) -> str:
+    return none if value is None else f"{value:g}"
 
 
 def _stage_line(stage: Stage) -> str:

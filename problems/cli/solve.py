@@ -8,9 +8,8 @@ from typing import Any
 from ocp import OcpProblem, SolveFailed, solve
 from ocp.multistart import solve_multistart
 
-from ..max_force import max_tendon_force
-from ..min_time import min_time_extension
 from ..registry import PROBLEMS, ProblemEntry, guesses
+from ..settings import BoundError
 from .arguments import parse_sets
 from .errors import CliError
 from .solution_report import failed, finish, report_multistart
@@ -20,8 +19,11 @@ from .solve_options import (
     collocation_options,
     model_option,
     nodes_option,
+    problem_settings,
     scheme_option,
+    settings_options,
     solver_options,
+    target_option,
     variant_options,
 )
 
@@ -29,7 +31,7 @@ DEFAULT_MODEL = "complete"
 
 
 def _solve_parents() -> list[argparse.ArgumentParser]:
-    return [model_option(DEFAULT_MODEL), nodes_option(), scheme_option(), solver_options()]
+    return [model_option(DEFAULT_MODEL), nodes_option(), scheme_option(), solver_options(), settings_options()]
 
 
 def _add_solve_only(p: argparse.ArgumentParser) -> None:
@@ -57,9 +59,10 @@ def register(subparsers: Any) -> None:
     """Add ``solve min-time`` and ``solve max-force`` to the ``kneeocp`` parser."""
     sp = subparsers.add_parser("solve", help="solve an optimal control problem")
     problems = sp.add_subparsers(dest="problem", required=True)
-    mt = problems.add_parser("min-time", help="minimum-time knee extension", parents=_solve_parents())
+    mt = problems.add_parser(
+        "min-time", help="minimum-time knee extension", parents=[*_solve_parents(), target_option()]
+    )
     _add_solve_only(mt)
-    mt.add_argument("--target", type=float, default=0.0, help="final angle [rad] (default 0, full extension)")
     mt.set_defaults(handler=_solve_min_time)
     mf = problems.add_parser("max-force", help="maximum tendon force", parents=[*_solve_parents(), variant_options()])
     _add_solve_only(mf)
@@ -83,20 +86,22 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     return finish(args, result.best, {"multistart": report_multistart(result)})
 
 
-def _solve_min_time(args: argparse.Namespace) -> int:
+def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:
+    """The registered problem ``name`` with ``--set``, ``--target-angle``, ``--bound`` and ``--effort``."""
     params = parse_sets(args.set)
+    settings = problem_settings(args, name, [args.model])
     try:
-        problem = min_time_extension(args.model, params, target_phi=args.target)
+        return PROBLEMS[name].build(args.model, params, variant, t_final, settings)
+    except BoundError as exc:
+        raise CliError(f"--{exc}") from None
     except (ValueError, KeyError) as exc:
-        raise CliError(str(exc)) from None
-    return _solve(args, PROBLEMS["min-time"], problem, "")
+        raise CliError(str(exc.args[0] if exc.args else exc)) from None
+
+
+def _solve_min_time(args: argparse.Namespace) -> int:
+    return _solve(args, PROBLEMS["min-time"], _build(args, "min-time", "", None), "")
 
 
 def _solve_max_force(args: argparse.Namespace) -> int:
-    params = parse_sets(args.set)
     check_t_final(args)
-    try:
-        problem = max_tendon_force(args.model, params, variant=args.variant, t_final=args.t_final)
-    except (ValueError, KeyError) as exc:
-        raise CliError(str(exc)) from None
-    return _solve(args, PROBLEMS["max-force"], problem, args.variant)
+    return _solve(args, PROBLEMS["max-force"], _build(args, "max-force", args.variant, args.t_final), args.variant)

@@ -2,19 +2,23 @@
 
 Each function returns a parent parser (``argparse`` ``parents=``) holding one group of options; a command lists
 the groups it takes, so an option has one spelling, one default and one validation everywhere. Checks that need
-the parsed values (``--starts``, ``--t-final``) are functions here too, called by every command that takes them.
+the parsed values (``--starts``, ``--t-final``, ``--bound``, ``--target-angle``, ``--effort``) are functions here
+too, called by every command that takes them.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Iterable
 
+from dynamics import get_model
 from ocp import SCHEMES, AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, UniformMesh, scheme_from_name
 from ocp.mesh import MeshKind
 
 from ..max_force import VARIANTS
 from ..registry import PROBLEMS
+from ..settings import TARGET_RANGE, Bound, ProblemSettings
 from .arguments import MODEL_CHOICES
 from .errors import CliError
 
@@ -90,6 +94,109 @@ def solver_options() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the random guesses (multi-start)")
     return p
+
+
+def settings_options() -> argparse.ArgumentParser:
+    """``--bound`` and ``--effort``, which every problem takes (checked by :func:`problem_settings`)."""
+    p = _parent()
+    p.add_argument(
+        "--bound",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI",
+        help="bound a state, input or output of the model over the whole trajectory, in its unit (e.g. Ft=0:3000 "
+        "[N], n=0:0.8); leave a side empty for no limit (Ft=:3000); intersected with the model's and the problem's "
+        "own bounds; repeatable; default none. A bound the problem cannot meet otherwise (e.g. phi=0.1:0.2 for "
+        "min-time, whose target is 0) is left to IPOPT, which reports it infeasible",
+    )
+    p.add_argument(
+        "--effort",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="add W * integral of the sum of the inputs squared dt to the objective (W in the objective's unit per "
+        "s: per s of T for min-time, N/s for max-force peak/extension); default 0 (off). A maximum becomes "
+        "-value + W*integral, minimised, and that is the objective reported",
+    )
+    return p
+
+
+def target_option() -> argparse.ArgumentParser:
+    """``--target-angle`` (alias ``--target``) of min-time (checked by :func:`problem_settings`)."""
+    p = _parent()
+    p.add_argument(
+        "--target-angle",
+        "--target",
+        dest="target_angle",
+        type=float,
+        default=None,
+        metavar="PHI",
+        help="min-time: the final knee angle phi(T) [rad], reached at rest (phi_dot(T) = 0), in [0, pi/2); "
+        "default 0 (full extension)",
+    )
+    return p
+
+
+def parse_bound(item: str) -> tuple[str, Bound]:
+    """``NAME=LO:HI`` as ``(name, (lo, hi))``, an empty side as ``None``; :class:`CliError` naming ``--bound``."""
+    name, sep, limits = item.partition("=")
+    name = name.strip()
+    lo_text, colon, hi_text = limits.partition(":")
+    if not sep or not name or not colon:
+        raise CliError(f"--bound expects NAME=LO:HI (a side may be empty: NAME=:HI), got {item!r}")
+    sides: list[float | None] = []
+    for text in (lo_text.strip(), hi_text.strip()):
+        if not text:
+            sides.append(None)
+            continue
+        try:
+            value = float(text)
+        except ValueError:
+            raise CliError(f"--bound {name}: {text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise CliError(f"--bound {name}: limits must be finite numbers (leave a side empty for none), got {text!r}")
+        sides.append(value)
+    lo, hi = sides
+    if lo is None and hi is None:
+        raise CliError(f"--bound {name}: give LO, HI or both, got {item!r}")
+    if lo is not None and hi is not None and lo > hi:
+        raise CliError(f"--bound {name}: LO {lo:g} > HI {hi:g}")
+    return name, (lo, hi)
+
+
+def parse_bounds(items: Iterable[str], models: Iterable[str]) -> dict[str, Bound]:
+    """Every ``--bound``, each name once and a quantity of every model in ``models``."""
+    bounds: dict[str, Bound] = {}
+    for item in items:
+        name, bound = parse_bound(item)
+        if name in bounds:
+            raise CliError(f"--bound {name}: given twice; give one NAME=LO:HI per quantity")
+        for model in models:
+            m = get_model(model)
+            if name not in m.quantity_names:
+                raise CliError(
+                    f"--bound {name}: the {m.name} model has no quantity {name!r}; "
+                    f"its states, inputs and outputs: {', '.join(m.quantity_names)}"
+                )
+        bounds[name] = bound
+    return bounds
+
+
+def problem_settings(args: argparse.Namespace, problem: str, models: Iterable[str]) -> ProblemSettings:
+    """The :class:`~problems.settings.ProblemSettings` of ``--target-angle``, ``--bound`` and ``--effort`` for
+    ``problem`` on each of ``models``; :class:`CliError` naming the option on bad input."""
+    target = getattr(args, "target_angle", None)
+    if target is not None:
+        lo, hi = TARGET_RANGE
+        if problem != "min-time":
+            raise CliError(f"--target-angle is a min-time option; {problem} has no target angle")
+        if not (math.isfinite(target) and lo <= target < hi):
+            raise CliError(f"--target-angle must lie in [0, pi/2) = [0, {hi:.6g}) rad, got {target:g}")
+    effort = args.effort
+    if not (math.isfinite(effort) and effort >= 0.0):
+        raise CliError(f"--effort must be a finite weight >= 0, got {effort:g}")
+    bounds = parse_bounds(args.bound, models)
+    return ProblemSettings(target_angle=0.0 if target is None else target, bounds=bounds, effort=effort)
 
 
 def check_starts(args: argparse.Namespace) -> None:

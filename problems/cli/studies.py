@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,7 @@ from ocp import SCHEMES
 from ..files import write_study_json, write_table
 from ..plots.solutions import plot_comparison
 from ..plots.sweeps import plot_sweep
+from ..settings import BoundError
 from ..studies.compare import compare
 from ..studies.convergence import convergence
 from ..studies.grid import parse_vary
@@ -25,8 +27,11 @@ from .solve_options import (
     model_option,
     nodes_option,
     problem_argument,
+    problem_settings,
     scheme_option,
+    settings_options,
     solver_options,
+    target_option,
     variant_options,
 )
 
@@ -75,7 +80,7 @@ class _NodesRefused(argparse.Action):
 
 def register(subparsers: Any) -> None:
     """Add ``compare``, ``convergence`` and ``sweep`` to the ``kneeocp`` parser."""
-    study = [problem_argument(), variant_options()]
+    study = [problem_argument(), variant_options(), settings_options(), target_option()]
     cp = subparsers.add_parser(
         "compare",
         help="one problem on every model, one table",
@@ -109,13 +114,17 @@ def register(subparsers: Any) -> None:
     sw.set_defaults(handler=_sweep)
 
 
-def _spec(args: argparse.Namespace) -> StudySpec:
-    """The study's problem and solve settings; ``convergence`` has no ``--nodes`` or ``--scheme`` (it varies them)."""
+def _spec(args: argparse.Namespace, models: list[str]) -> StudySpec:
+    """The study's problem and solve settings; ``convergence`` has no ``--nodes`` or ``--scheme`` (it varies them).
+
+    The problem is built once on each of ``models`` here, so a bound or target it cannot take is a usage error
+    before any solve (a sweep would otherwise record it as a failed point)."""
     params = parse_sets(args.set)
     check_t_final(args)
     check_starts(args)
+    settings = problem_settings(args, args.problem, models)
     try:
-        return StudySpec(
+        spec = StudySpec(
             problem=args.problem,
             variant=args.variant,
             t_final=args.t_final,
@@ -125,9 +134,15 @@ def _spec(args: argparse.Namespace) -> StudySpec:
             starts=args.starts,
             seed=args.seed,
             changes=params.changes(),
+            settings=settings,
         )
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
+        for model in models:
+            spec.build(model, params)
+    except BoundError as exc:
+        raise CliError(f"--{exc}") from None
+    except (ValueError, KeyError) as exc:
+        raise CliError(str(exc.args[0] if exc.args else exc)) from None
+    return spec
 
 
 def _fmt(v: Any) -> str:
@@ -147,12 +162,13 @@ def _print_table(rows: list[dict[str, Any]], cols: tuple[str, ...]) -> None:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    spec = _spec(args)
-    rows, sols = compare(spec, [m.replace("-", "_") for m in args.models])
+    models = [m.replace("-", "_") for m in args.models]
+    spec = _spec(args, models)
+    rows, sols = compare(spec, models)
     _print_table(rows, COMPARE_COLUMNS)
     out = Path(args.out)
     write_table(out / "compare.csv", COMPARE_COLUMNS, rows)
-    write_study_json(out / "compare.json", {"spec": vars(spec), "rows": rows})
+    write_study_json(out / "compare.json", {"spec": asdict(spec), "rows": rows})
     if sols:
         plot_comparison([(m, s) for m, s in sols.items()], out / "compare.png")
     print(f"wrote {out}/compare.csv, compare.json, compare.png")
@@ -160,8 +176,9 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _convergence(args: argparse.Namespace) -> int:
-    spec = _spec(args)
-    res = convergence(spec, args.model.replace("-", "_"), args.schemes, args.meshes, args.replay_tol)
+    model = args.model.replace("-", "_")
+    spec = _spec(args, [model])
+    res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
     _print_table(res["rows"], CONVERGENCE_COLUMNS)
     for scheme, s in res["schemes"].items():
         orders = ", ".join(_fmt(o) for o in s["observed_orders"]) or "-"
@@ -176,13 +193,14 @@ def _convergence(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    spec = _spec(args)
+    model = args.model.replace("-", "_")
+    spec = _spec(args, [model])
     if args.workers < 1:
         raise CliError(f"--workers must be >= 1, got {args.workers}")
     varies = [parse_vary(v) for v in args.vary]
     rows = run_sweep(
         spec,
-        args.model.replace("-", "_"),
+        model,
         varies,
         args.out,
         workers=args.workers,

@@ -10,13 +10,15 @@ from ocp import AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, OcpP
 from ocp.multistart import solve_multistart
 
 from ..registry import ProblemEntry, get_problem, guesses
+from ..settings import ProblemSettings
 
 
 @dataclass(frozen=True)
 class StudySpec:
     """A problem of :data:`~problems.registry.PROBLEMS` and its solve settings.
 
-    ``starts = None`` means the problem's default: every one of its own guesses (one for min-time).
+    ``starts = None`` means the problem's default: every one of its own guesses (one for min-time); ``settings``
+    the target angle, bounds and effort every problem takes (:class:`~problems.settings.ProblemSettings`).
     """
 
     problem: str = "min-time"
@@ -29,6 +31,7 @@ class StudySpec:
     starts: int | None = None
     seed: int = 0
     changes: dict[str, float] = field(default_factory=dict)
+    settings: ProblemSettings = field(default_factory=ProblemSettings)
 
     def __post_init__(self) -> None:
         entry = get_problem(self.problem)
@@ -42,7 +45,7 @@ class StudySpec:
         return get_problem(self.problem)
 
     def build(self, model: str, params: KneeParameters) -> OcpProblem:
-        return self.entry.build(model, params, self.variant, self.t_final)
+        return self.entry.build(model, params, self.variant, self.t_final, self.settings)
 
     def options(self) -> CollocationOptions:
         grading = self.entry.grading(self.variant)
