@@ -82,7 +82,9 @@ def intersect_bounds(problem: OcpProblem, bounds: dict[str, Bound]) -> dict[str,
     out = dict(problem.bounds)
     for name, bound in bounds.items():
         if name not in known:
-            raise KeyError(f"bound on unknown quantity {name!r}; the {model.name} model has: {', '.join(known)}")
+            raise KeyError(
+                f"bound on unknown quantity {name!r}; the {model.name} model has: {', '.join(dict.fromkeys(known))}"
+            )
         narrowed = _intersect(out.get(name, (None, None)), bound)
         lo, hi = _intersect(narrowed, own.get(name, (None, None)))
         if lo is not None and hi is not None and lo > hi:

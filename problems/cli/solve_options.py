@@ -176,7 +176,7 @@ def parse_bounds(items: Iterable[str], models: Iterable[str]) -> dict[str, Bound
             if name not in m.quantity_names:
                 raise CliError(
                     f"--bound {name}: the {m.name} model has no quantity {name!r}; "
-                    f"its states, inputs and outputs: {', '.join(m.quantity_names)}"
+                    f"its states, inputs and outputs: {', '.join(dict.fromkeys(m.quantity_names))}"
                 )
         bounds[name] = bound
     return bounds
