@@ -176,7 +176,7 @@ def _state_bounds(problem: OcpProblem, node: bool = True) -> tuple[np.ndarray, n
     return lo, hi
 
 
-def _input_bounds(problem: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
+def input_bounds(problem: OcpProblem) -> tuple[np.ndarray, np.ndarray]:
     """The model's input bounds narrowed by the problem's, in input order."""
     model = problem.model
     lo, hi = (np.array(v, dtype=float) for v in zip(*(model.input_bounds()[n] for n in model.input_names), strict=True))
@@ -202,7 +202,7 @@ def _variable_bounds(
     lbx[si[:, ::m]] = (x_lo / scale)[:, None]
     ubx[si[:, ::m]] = (x_hi / scale)[:, None]
     lbx[si[:, 0]] = ubx[si[:, 0]] = problem.initial_state() / scale
-    u_lo, u_hi = _input_bounds(problem)
+    u_lo, u_hi = input_bounds(problem)
     lbx[lay.control_index] = u_lo[:, None] / input_scale[None, :]
     ubx[lay.control_index] = u_hi[:, None] / input_scale[None, :]
     for name, value in problem.terminal.items():
@@ -313,10 +313,10 @@ def _defects(pts: _Points) -> ca.MX:
 
 
 def _path_constraints(pts: _Points) -> tuple[ca.MX, np.ndarray, np.ndarray]:
-    """The problem's bounds on outputs at every point (interval ``k``'s inputs at its points; the start with
-    ``u_0``), scaled by the outputs' magnitudes."""
+    """The problem's bounds on outputs that are not states (those are variable bounds) at every point (interval
+    ``k``'s inputs at its points; the start with ``u_0``), scaled by the outputs' magnitudes."""
     model, problem = pts.model, pts.problem
-    names = [k for k in problem.bounds if k in model.output_names]
+    names = [k for k in problem.bounds if k in model.output_names and k not in model.state_names]
     if not names:
         return EMPTY, np.zeros(0), np.zeros(0)
     m = pts.scheme.m

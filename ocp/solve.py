@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .backoff import guard_hyperextension
-from .collocation import transcribe
+from .collocation import input_bounds, transcribe
 from .guess import GuessSpec, WarmStart, as_guess
 from .mesh import MeshLayout, adapted_mesh
 from .options import CollocationOptions
@@ -275,7 +275,7 @@ def solve_on_mesh(
             wall,
         )
     objective = float(trans.objective_value(w))
-    lo, hi = (np.array(v)[:, None] for v in zip(*problem.model.input_bounds().values(), strict=True))
+    lo, hi = (v[:, None] for v in input_bounds(problem))
     stage = Stage(role, options.n_intervals, status, iterations, wall, objective, g0.source, kept=True)
     sol = Solution(
         problem=problem,

@@ -121,9 +121,9 @@ def test_input_bound_slows_the_extension(
     assert data["success"] and data["bounds"] == {"n": [0.0, limit]}
     assert data["final_time"] == pytest.approx(t_bounded, rel=1e-4)
     assert data["final_time"] > t_free * 1.1
-    # IPOPT relaxes bounds by its bound_relax_factor (1e-8) and ocp/solve.py clips the inputs to the model's [0, 1]
-    # only, not to the problem's bound: measured 0.8 + 9.3e-9 and 0.9 + 9.9e-9
-    assert sol.inputs["n"].max() <= limit + 1e-8
+    # IPOPT relaxes bounds by its bound_relax_factor (1e-8, measured 0.8 + 9.3e-9); ocp/solve.py clips the
+    # returned inputs to the problem's bounds, so none is above the limit
+    assert sol.inputs["n"].max() <= limit + 1e-12
 
 
 @pytest.mark.slow
