@@ -189,7 +189,7 @@ class KneeModel(Model):
     """
 
     base_name: ClassVar[str]
-    base_label: ClassVar[str]
+    base_title: ClassVar[str]
     muscle_states: ClassVar[tuple[str, ...]]
     muscle_outputs: ClassVar[tuple[str, ...]]
     """The unit's outputs (joint outputs are added): what :meth:`muscle` returns, in declaration order."""
@@ -211,7 +211,9 @@ class KneeModel(Model):
 
     @property
     def label(self) -> str:  # type: ignore[override]
-        return f"{self.base_label} with hamstrings" if self.antagonist else self.base_label
+        """``complete (6 states)``, ``complete with hamstrings (10 states)``."""
+        title = f"{self.base_title} with hamstrings" if self.antagonist else self.base_title
+        return f"{title} ({self.n_states} states)"
 
     @property
     def state_names(self) -> tuple[str, ...]:  # type: ignore[override]

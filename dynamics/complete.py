@@ -18,7 +18,7 @@ class Complete(KneeModel):
     """
 
     base_name = "complete"
-    base_label = "complete (6 states)"
+    base_title = "complete"
     muscle_states = ("Ft", "lm", "lm_dot", "a")
     muscle_outputs = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt")
     smooth_note = (

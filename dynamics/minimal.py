@@ -20,7 +20,7 @@ class Minimal(KneeModel):
     """
 
     base_name = "minimal"
-    base_label = "minimal (3 states)"
+    base_title = "minimal"
     muscle_states = ("a",)
     muscle_outputs = ("Ft", "lm", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt")
     uses_rho = False

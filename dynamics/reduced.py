@@ -27,7 +27,7 @@ class Reduced(KneeModel):
     """
 
     base_name = "reduced"
-    base_label = "reduced (4 states)"
+    base_title = "reduced"
     muscle_states = ("Ft", "a")
     muscle_outputs = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fl", "Fv", "Kt")
     smooth_note = (

@@ -18,7 +18,7 @@ class SimplifiedComplete(KneeModel):
     """
 
     base_name = "simplified_complete"
-    base_label = "simplified complete (5 states)"
+    base_title = "simplified complete"
     muscle_states = ("lm", "lm_dot", "a")
     muscle_outputs = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fd", "Fl", "Fv", "Kt")
     smooth_note = (

@@ -140,7 +140,15 @@ class Trajectory:
             "max_angle": amax,
             "t_max_angle": t_amax,
             "final_angle": float(self.states["phi"][-1]),
+            **self._antagonist_summary(),
         }
+
+    def _antagonist_summary(self) -> dict[str, float]:
+        """The hamstrings' peak tendon force and its time, for a model with the antagonist (else nothing)."""
+        if "Ft_h" not in self.model.quantity_names:
+            return {}
+        fmax, t_fmax = self.extremum("Ft_h", "max")
+        return {"peak_antagonist_force": fmax, "t_peak_antagonist_force": t_fmax}
 
     def columns(self) -> dict[str, tuple[str, np.ndarray]]:
         """Every column with its unit: ``t``, the states, the inputs and the outputs."""

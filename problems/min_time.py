@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from dynamics import KneeParameters, get_model
 from dynamics.components import Smoothing
 from ocp import FreeTime, MinimizeFinalTime, OcpProblem
@@ -14,9 +16,20 @@ The complete model gets 0.1 N (not 0.5 N) on force switches: its tendon starts s
 maximum-force problems keep the default (measurements: docs/decisions.md#min-time-smoothing)."""
 
 
+ANTAGONIST_VELOCITY_SMOOTHING = 1e-4
+"""``Smoothing.velocity`` of minimum-time extension with the antagonist: near extension the leg creeps (a few
+hundredths of a rad/s) where the quadriceps barely beat the passive hamstrings, inside the default window (1e-2 of
+``Vmax``) of the force–velocity cube root, and the optimiser exploited the smoothed curve there: the minimal model's
+"optimum" was 0.3458 s with a replay 1.25 mrad short, against 0.3812 s and 5e-8 rad at 1e-4
+(docs/decisions.md#antagonist-smoothing)."""
+
+
 def min_time_smoothing(model: str) -> Smoothing:
-    """The smoothing :func:`min_time_extension` uses for ``model`` (see :data:`MIN_TIME_SMOOTHING`)."""
-    return MIN_TIME_SMOOTHING.get(get_model(model).name, Smoothing())
+    """The smoothing :func:`min_time_extension` uses for ``model`` (see :data:`MIN_TIME_SMOOTHING` and
+    :data:`ANTAGONIST_VELOCITY_SMOOTHING`)."""
+    m = get_model(model)
+    base = MIN_TIME_SMOOTHING.get(m.base_name, Smoothing())
+    return replace(base, velocity=ANTAGONIST_VELOCITY_SMOOTHING) if m.antagonist else base
 
 
 def min_time_extension(

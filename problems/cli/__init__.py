@@ -17,6 +17,7 @@ from dynamics import SimulationFailed
 
 from . import replay, reproduce, simulate, solve, studies
 from .errors import CliError
+from .solve_options import with_antagonist
 
 PROG = "kneeocp"
 
@@ -53,11 +54,22 @@ def _fail(message: str, status: int) -> int:
     return status
 
 
+def _name_the_antagonist(args: argparse.Namespace) -> None:
+    """With ``--antagonist``, the chosen models are their ``+hamstrings`` variants (one place for every command)."""
+    if not getattr(args, "antagonist", False):
+        return
+    if getattr(args, "model", None) is not None:
+        args.model = with_antagonist(args.model, True)
+    if getattr(args, "models", None) is not None:
+        args.models = [with_antagonist(m, True) for m in args.models]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``kneeocp`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        _name_the_antagonist(args)
         return int(args.handler(args))
     except CliError as exc:
         return _fail(f"error: {exc.message}", 2)

@@ -8,13 +8,14 @@ from typing import Any
 
 import numpy as np
 
-from dynamics import Burst, Control, KneeModel, KneeParameters, Passive, Trajectory, simulate
+from dynamics import Burst, Control, KneeModel, KneeParameters, Passive, Trajectory, get_model, simulate
 
 from ..files import write_columns, write_json
 from ..plots.trajectories import plot_trajectory
 from ..thesis import ThesisRun, compare, get_run
 from .arguments import MODEL_METAVAR, apply_initial, parse_initial, parse_model, parse_sets
 from .errors import CliError
+from .solve_options import ANTAGONIST_HELP
 
 METHODS = ("cvodes", "LSODA", "BDF", "Radau")
 DEFAULT_METHOD = "cvodes"
@@ -36,6 +37,16 @@ def register(subparsers: Any) -> None:
         ),
     )
     sp.add_argument("--model", metavar=MODEL_METAVAR, help="model (default: the run's with --run)")
+    sp.add_argument(
+        "--antagonist", action="store_true", help=ANTAGONIST_HELP + "; silent (n_h = 0) unless --antagonist-burst"
+    )
+    sp.add_argument(
+        "--antagonist-burst",
+        nargs=2,
+        type=float,
+        metavar=("T1", "T2"),
+        help="n_h = 1 on [T1, T2] s (needs --antagonist); default none",
+    )
     sp.add_argument("--run", type=int, metavar="N", help="set up thesis Chapter VII run N (1-24, 25, 26, 28-31)")
     how = sp.add_mutually_exclusive_group()
     how.add_argument("--burst", nargs=2, type=float, metavar=("T1", "T2"), help="n = 1 on [T1, T2] s, from rest")
@@ -62,9 +73,9 @@ def _model_and_run(args: argparse.Namespace) -> tuple[KneeModel, ThesisRun | Non
     if args.model is None:
         if run is None:
             raise CliError("simulate: give --model or --run")
-        return run.model, run
+        return get_model(run.model_name, antagonist=args.antagonist), run
     model = parse_model(args.model)
-    if run is not None and model != run.model:
+    if run is not None and get_model(model.base_name) != run.model:
         raise CliError(
             f"--model {args.model} differs from run {run.number}'s model {run.model_name.replace('_', '-')}; "
             "leave --model out"
@@ -84,11 +95,31 @@ def _input_and_state(
             raise CliError(f"--burst: T1 must be >= 0 s, got {t1:g}")
         if t2 < t1:
             raise CliError(f"--burst: T2 = {t2:g} s is before T1 = {t1:g} s")
-        return Burst(t1, t2), model.rest_state(p), f"burst {t1:g}-{t2:g} s from rest hanging"
+        return _with_antagonist(args, Burst(t1, t2)), model.rest_state(p), f"burst {t1:g}-{t2:g} s from rest hanging"
     if args.passive:
-        return Passive(), model.passive_state(p), "passive from full extension, lm0 = l0 - lts"
+        return _with_antagonist(args, Passive()), model.passive_state(p), "passive from full extension, lm0 = l0 - lts"
     assert run is not None
-    return run.control, run.x0(p), f"{run.input_label} {run.initial_label}"
+    x0 = run.x0(p)
+    if args.antagonist:  # the run's quadriceps state, the hamstrings at rest as in the model's own initial state
+        base = run.model.state_names
+        full = model.rest_state(p) if run.initial == "rest" else model.passive_state(p)
+        full[: len(base)] = x0
+        x0 = full
+    return _with_antagonist(args, run.control), x0, f"{run.input_label} {run.initial_label}"
+
+
+def _with_antagonist(args: argparse.Namespace, control: Control) -> Any:
+    """The quadriceps' ``control`` and, with ``--antagonist``, the hamstrings' (silent unless --antagonist-burst)."""
+    if args.antagonist_burst is not None and not args.antagonist:
+        raise CliError("--antagonist-burst needs --antagonist (the model has no hamstrings without it)")
+    if not args.antagonist:
+        return control
+    if args.antagonist_burst is None:
+        return {"n": control}
+    t1, t2 = args.antagonist_burst
+    if not (math.isfinite(t1) and math.isfinite(t2) and 0.0 <= t1 <= t2):
+        raise CliError(f"--antagonist-burst: need finite 0 <= T1 <= T2 s, got {t1:g} {t2:g}")
+    return {"n": control, "n_h": Burst(t1, t2)}
 
 
 def _t_final(args: argparse.Namespace, run: ThesisRun | None) -> float:
@@ -149,7 +180,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(run.describe())
     _print_summary(traj, summary, how, method)
     overridden = args.set or args.initial or args.burst or args.passive
-    if run is not None and not overridden and t_final == run.duration:
+    if run is not None and not overridden and not args.antagonist and t_final == run.duration:
         _print_comparison(run, traj)
     if args.json:
         print(f"  wrote {write_json(args.json, summary)}")

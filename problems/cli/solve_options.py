@@ -12,7 +12,7 @@ import argparse
 import math
 from collections.abc import Iterable
 
-from dynamics import get_model
+from dynamics import ANTAGONIST_SUFFIX, get_model
 from ocp import SCHEMES, AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, UniformMesh, scheme_from_name
 from ocp.mesh import MeshKind
 
@@ -44,11 +44,23 @@ def _parent() -> argparse.ArgumentParser:
     return argparse.ArgumentParser(add_help=False)
 
 
+ANTAGONIST_HELP = (
+    "add the hamstrings as an antagonist: a second muscle with its own neural input n_h in [0, 1] that flexes the "
+    "knee (docs/model.md); default off (the thesis' model)"
+)
+
+
 def model_option(default: str) -> argparse.ArgumentParser:
-    """``--model``, one of ``dynamics.MODELS``."""
+    """``--model``, one of ``dynamics.MODELS``, and ``--antagonist``."""
     p = _parent()
     p.add_argument("--model", default=default, choices=MODEL_CHOICES, help=f"default {default}")
+    p.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)
     return p
+
+
+def with_antagonist(name: str, antagonist: bool) -> str:
+    """A model's CLI name with the hamstrings added when ``antagonist`` (``complete`` -> ``complete+hamstrings``)."""
+    return f"{name}{ANTAGONIST_SUFFIX}" if antagonist else name
 
 
 def problem_argument() -> argparse.ArgumentParser:

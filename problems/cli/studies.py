@@ -22,6 +22,7 @@ from ..summary import REPLAY_COLUMNS
 from .arguments import MODEL_CHOICES, parse_sets
 from .errors import CliError
 from .solve_options import (
+    ANTAGONIST_HELP,
     check_starts,
     check_t_final,
     model_option,
@@ -87,6 +88,7 @@ def register(subparsers: Any) -> None:
         parents=[*study, nodes_option(), solver_options(), scheme_option()],
     )
     cp.add_argument("--models", nargs="+", choices=MODEL_CHOICES, default=list(MODEL_CHOICES))
+    cp.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)
     cp.add_argument("--out", default="out/compare")
     cp.set_defaults(handler=_compare)
     cv = subparsers.add_parser(

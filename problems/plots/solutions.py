@@ -39,11 +39,16 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
         ax.grid(alpha=GRID_ALPHA)
     axes[0].axhline(0.0, color="k", lw=0.8)
     axes[0].legend(fontsize=8)
+    if "Ft_h" in solution.model.quantity_names:  # the antagonist's tendon force beside the quadriceps'
+        axes[3].plot(t, solution.output("Ft_h", t), ":", lw=2, label="Ft_h, hamstrings (optimum)")
+        axes[3].set_ylabel("Ft, Ft_h [N]")
+        axes[3].legend(fontsize=8)
     ax = axes[2]
     for name, values in solution.inputs.items():
         ax.step(solution.t, np.append(values, values[-1]), where="post", lw=2, label=f"{name} (neural input)")
-    if "a" in solution.model.state_names:
-        ax.plot(t, solution.output("a", t), lw=1.5, label="a (activation)")
+    for name in ("a", "a_h"):
+        if name in solution.model.state_names:
+            ax.plot(t, solution.output(name, t), lw=1.5, label=f"{name} (activation)")
     ax.set_ylabel("n, a [-]")
     ax.set_ylim(-0.05, 1.05)
     ax.legend(fontsize=8)

@@ -68,9 +68,14 @@ def plot_trajectory(
     title: str = "",
     t_max: float | None = None,
 ) -> Path:
-    """Each state (default; plus ``Ft`` when it is an output) over time up to ``t_max``, one panel each."""
+    """Each state (default; plus the tendon forces that are outputs and, with two inputs, the inputs) over time up
+    to ``t_max``, one panel each."""
+    model = traj.model
     if names is None:
-        names = [*traj.model.state_names] + ([] if "Ft" in traj.states else ["Ft"])
-    curves = [(traj.model.name, traj)]
+        forces = [f for f in ("Ft", "Ft_h") if f in model.output_names and f not in traj.states]
+        inputs = list(model.input_names) if model.n_inputs > 1 else []
+        names = [*model.state_names, *forces, *inputs]
+    curves = [(model.name, traj)]
     panels = [Panel(label(name), curves, name, t_max) for name in names]
-    return plot_panels(panels, path, title or f"{traj.model.label}, {type(traj.control).__name__}")
+    controls = ", ".join(type(traj.control[n]).__name__ for n in model.input_names)
+    return plot_panels(panels, path, title or f"{model.label}, {controls}")
