@@ -3,6 +3,7 @@ with the hamstrings' numbers, flexing the knee through the path ``l0_h − r_h·
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -143,3 +144,57 @@ def test_the_passive_initial_state_is_the_hamstrings_static_balance(name):
     assert lm_h > p.lmc_h  # stretched past the linear region of the parallel spring
     if Ft_h is not None:
         assert Ft_h == pytest.approx(Fp, rel=1e-12)
+
+
+# --- the command line and the two-input optimum --------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (
+            ["simulate", "--model", "minimal", "--antagonist-burst", "0.1", "0.2"],
+            "--antagonist-burst needs --antagonist",
+        ),
+        (["solve", "min-time", "--model", "minimal", "--bound", "n_h=0:0"], "has no quantity 'n_h'"),
+        (["solve", "min-time", "--model", "minimal", "--antagonist", "--set", "Fmax_hh=1"], "unknown parameter"),
+        (["solve", "min-time", "--model", "minimal", "--antagonist", "--bound", "n_h=1:0"], "LO 1 > HI 0"),
+        (["solve", "min-time", "--model", "minimal", "--antagonist", "--target-angle", "1.6"], "must lie in [0, pi/2)"),
+    ],
+)
+def test_bad_antagonist_input_is_a_one_line_error(argv, message, capsys):
+    from problems.cli import main
+
+    assert main([*argv, "--quiet"] if argv[0] == "solve" else argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_simulate_reports_the_antagonist_force(tmp_path):
+    from problems.cli import main
+
+    out = tmp_path / "s.json"
+    assert main(["simulate", "--model", "minimal", "--antagonist", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["model"] == "minimal+hamstrings" and data["min_angle"] == pytest.approx(0.0987, abs=5e-4)
+    assert data["peak_antagonist_force"] == pytest.approx(82.1, abs=0.5)  # passive: Fp_h + Fd_h, n_h = 0
+    assert data["peak_tendon_force"] == pytest.approx(2191.0, abs=1.0)  # the quadriceps' key keeps its meaning
+
+
+@pytest.mark.slow
+def test_the_free_antagonist_is_no_slower_than_the_silent_one():
+    # minimal model, full extension: with the hamstrings free the optimum contains the silent one, so T can only
+    # be shorter (measured 0.381178 against 0.381712 s at N = 100); the replay lands on the optimiser's angle
+    from ocp import CollocationOptions, IpoptSettings, replay, solve
+    from problems.min_time import min_time_extension
+
+    options = CollocationOptions(n_intervals=100, ipopt=IpoptSettings(print_level=0))
+    problem = min_time_extension("minimal+hamstrings")
+    free = solve(problem, options)
+    silent = solve(dataclasses.replace(problem, bounds={"n_h": (0.0, 0.0)}), options)
+    assert free.t_final <= silent.t_final * (1 + 1e-6)
+    assert free.t_final == pytest.approx(0.3812, abs=5e-4)
+    assert np.all(silent.inputs["n_h"] == 0.0)
+    for sol in (free, silent):
+        rep = replay(sol)
+        assert abs(rep.final_angle_error) < 1e-4 and rep.min_phi >= 0.0
