@@ -357,3 +357,32 @@ def jacobian_function(model: Model, smoothing: Smoothing | None = None) -> ca.Fu
     x, u, pv, _ = _symbols(model)
     xdot = f(x, u, pv)
     return ca.Function(f"{f.name()}_jac", [x, u, pv], [ca.jacobian(xdot, x)], ["x", "u", "p"], ["jac"])
+
+
+@functools.cache
+def parameter_roles(model: Model) -> dict[str, str]:
+    """What each parameter does in ``model``: ``"dynamics"`` (the state derivative depends on it), ``"outputs"``
+    (only reported outputs do), ``"initial state"`` (only the default initial state does) or ``"unused"`` — read from
+    the model's own CasADi expressions (their sparsity in the parameter vector), not from a hand-kept list."""
+    x, u, pv, p = _symbols(model)
+    xdot, out = model.evaluate(x, u, p, None)
+    names = list(model.parameters_type().as_dict())
+
+    def depends(expr: Any) -> set[int]:
+        return set(ca.jacobian(expr, pv).sparsity().get_col())
+
+    in_dynamics = depends(ca.vertcat(*xdot))
+    in_outputs = depends(ca.vertcat(*out.values()))
+    base = model.parameters_type()
+    x0 = model.rest_state(base)
+    roles = {}
+    for i, name in enumerate(names):
+        if i in in_dynamics:
+            roles[name] = "dynamics"
+        elif i in in_outputs:
+            roles[name] = "outputs"
+        else:
+            value = getattr(base, name)
+            changed = base.replace(**{name: value * 1.01 + 0.01}) if math.isfinite(value) else base
+            roles[name] = "initial state" if not np.array_equal(model.rest_state(changed), x0) else "unused"
+    return roles

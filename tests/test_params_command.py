@@ -1,0 +1,44 @@
+"""``kneeocp params`` and the parameter roles it reads from the models' own equations."""
+
+from __future__ import annotations
+
+import pytest
+
+from dynamics import MODELS, KneeParameters, get_model
+from dynamics.base import parameter_roles
+from problems.cli import main
+
+
+@pytest.mark.parametrize(
+    "name, ignored",
+    [
+        # the thesis' simplifications, found in the expressions: no parallel damping or muscle mass in the reduced
+        # model (5.22), no tendon curve, mass or modulation in the minimal one (6.12, rigid tendon), c only in the
+        # reduced model's branch switch
+        ("reduced", {"Bm", "Mm"}),
+        ("minimal", {"Mm", "c", "rho"}),
+        ("complete", {"c", "lts"}),  # its tendon is a force state: only the stiffness Kt(Ft) enters (3.1–3.2)
+        ("simplified_complete", {"c"}),
+    ],
+)
+def test_unused_parameters_are_found_in_the_equations(name, ignored):
+    roles = parameter_roles(MODELS[name])
+    thesis = {k: v for k, v in roles.items() if not k.endswith("_h")}
+    assert {k for k, v in thesis.items() if v == "unused"} == ignored
+    assert all(roles[k] == "unused" for k in roles if k.endswith("_h"))  # no hamstrings without the antagonist
+
+
+def test_the_antagonist_uses_the_hamstrings_parameters():
+    roles = parameter_roles(get_model("minimal", antagonist=True))
+    assert roles["Fmax_h"] == roles["r_h"] == roles["l0_h"] == "dynamics"
+    assert roles["Mm_h"] == "unused"  # the minimal model's rigid tendon: no muscle mass, for either muscle
+
+
+def test_params_lists_every_parameter_with_its_role(capsys):
+    assert main(["params", "--model", "reduced"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith(f"{len(KneeParameters.names())} parameters; the reduced (4 states) model ignores")
+    rows = {line.split()[0]: line for line in out[2:]}
+    assert set(rows) == set(KneeParameters.names())
+    assert rows["Bm"].rstrip().endswith("NO (no effect)") and "N*s/m" in rows["Bm"]
+    assert rows["Fmax"].rstrip().endswith("yes") and "Table 2.1" in rows["Fmax"]
