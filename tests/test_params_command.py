@@ -42,3 +42,9 @@ def test_params_lists_every_parameter_with_its_role(capsys):
     assert set(rows) == set(KneeParameters.names())
     assert rows["Bm"].rstrip().endswith("NO (no effect)") and "N*s/m" in rows["Bm"]
     assert rows["Fmax"].rstrip().endswith("yes") and "Table 2.1" in rows["Fmax"]
+
+
+def test_a_bare_kneeocp_prints_its_commands(capsys):
+    assert main([]) == 2  # a usage error, but one that teaches: every command with its one-line help
+    err = capsys.readouterr().err
+    assert err.startswith("usage: kneeocp") and all(c in err for c in ("simulate", "solve", "params", "sweep"))

@@ -68,6 +68,10 @@ def _name_the_antagonist(args: argparse.Namespace) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``kneeocp`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:  # a bare `kneeocp`: say what it can do, as a usage error (exit 2)
+        print(parser.format_help(), end="", file=sys.stderr)
+        return 2
     try:
         args = parser.parse_args(argv)
         _name_the_antagonist(args)
