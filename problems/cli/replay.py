@@ -8,6 +8,7 @@ from typing import Any
 from ocp import Solution, SolutionFileError
 
 from .errors import CliError
+from .outputs import check_outputs
 from .solution_report import finish
 
 
@@ -21,6 +22,7 @@ def register(subparsers: Any) -> None:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    check_outputs({"--json": args.json}, figures={"--plot": args.plot}, inputs={"replay FILE": args.file})
     try:
         solution = Solution.load(args.file)
     except FileNotFoundError:
