@@ -3,7 +3,9 @@
 A subcommand module (or any object) has ``register(subparsers)``, which adds its parsers and sets
 ``handler=fn`` with ``fn(args) -> int`` as their default. To add commands, append the module to :data:`COMMANDS`.
 Bad input — a :class:`~problems.cli.errors.CliError`, an argparse error, or a ``ValueError``/``KeyError`` from the
-library — is printed as one line ``kneeocp: error: ...`` on stderr with exit status 2, never as a traceback.
+library — is printed as one line ``kneeocp: error: ...`` on stderr with exit status 2, never as a traceback; a
+run that cannot go on (a :class:`~problems.cli.errors.CliFailure`, a file that cannot be written, a failed
+simulation) with exit status 1.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any, NoReturn, Protocol
 from dynamics import SimulationFailed
 
 from . import replay, reproduce, simulate, solve, studies
-from .errors import CliError
+from .errors import CliError, CliFailure
 from .solve_options import with_antagonist
 
 PROG = "kneeocp"
@@ -71,6 +73,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
         _name_the_antagonist(args)
         return int(args.handler(args))
+    except CliFailure as exc:
+        return _fail(f"error: {exc.message}", 1)
     except CliError as exc:
         return _fail(f"error: {exc.message}", 2)
     except (ValueError, KeyError) as exc:

@@ -1,4 +1,5 @@
-"""The error of bad command-line input, printed by :func:`problems.cli.main` as one line with exit status 2."""
+"""The errors of the command line, printed by :func:`problems.cli.main` as one line: bad input (exit status 2) and
+a run that cannot go on (exit status 1)."""
 
 from __future__ import annotations
 
@@ -12,3 +13,8 @@ class CliError(Exception):
     @property
     def message(self) -> str:
         return str(self.args[0])
+
+
+class CliFailure(CliError):
+    """A run that cannot start or go on for a reason that is not the arguments' form (a folder another sweep holds,
+    a scheduler that does not answer): one line, exit status 1."""

@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from ..thesis.reproduction import DEFAULT_OUT, reproduce
+from .outputs import check_outputs
 
 
 def register(subparsers: Any) -> None:
@@ -18,6 +19,7 @@ def register(subparsers: Any) -> None:
 
 def run_reproduce(args: argparse.Namespace) -> int:
     """Handler of ``kneeocp reproduce``: its :func:`exit_status`."""
+    check_outputs(folders={"--out": args.out})
     return exit_status(reproduce(args.out, figures=not args.no_figures))
 
 

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from dynamics import KneeParameters
 from ocp import SCHEMES
 
 from ..files import write_study_json, write_table
@@ -15,12 +17,14 @@ from ..plots.sweeps import plot_sweep
 from ..settings import BoundError
 from ..studies.compare import compare
 from ..studies.convergence import convergence
-from ..studies.grid import parse_vary
+from ..studies.grid import MAX_GRID_POINTS, grid, grid_size, parse_vary
 from ..studies.spec import StudySpec
-from ..studies.sweep import run_sweep
+from ..studies.sweep import CONFIG, JOURNAL, point_errors, run_sweep
+from ..studies.sweep_workers import SCHEDULER_TIMEOUT, SweepError
 from ..summary import REPLAY_COLUMNS
 from .arguments import MODEL_CHOICES, parse_sets
-from .errors import CliError
+from .errors import CliError, CliFailure
+from .outputs import check_outputs
 from .solve_options import (
     ANTAGONIST_HELP,
     check_starts,
@@ -68,6 +72,23 @@ CONVERGENCE_COLUMNS = (
 SWEEP_SHOWN = ("status", "final_time", "objective", "iterations", "replay_final_angle", "replay_min_angle")
 """Columns of the printed sweep table after the varied parameters (``sweep.csv`` has all of them)."""
 
+SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep.png", JOURNAL, CONFIG)
+"""What a sweep writes into ``--out`` (and ``sweep.lock``, held while it runs)."""
+
+SWEEP_EPILOG = f"""\
+output folder: OUT/points.jsonl (one line per finished point, written at once), OUT/sweep_config.json (the
+sweep), and at the end OUT/sweep.csv, sweep.json, sweep.png. OUT/sweep.lock is held while a sweep runs: a
+second sweep into the same OUT is refused. A journal holding points is never deleted: --resume continues it
+(only with its sweep_config.json, of the same sweep), --overwrite discards it.
+
+grid: at most {MAX_GRID_POINTS} points (all --vary together) unless --max-points allows more.
+
+exit status: 0 every point has the solver's answer (converged, or failed as the solver reports: the physics);
+1 some point failed for another reason (a crash, parameters out of range; see 'message' in sweep.json), or the
+sweep could not run (OUT locked or holding a journal, a scheduler that does not answer or is not Dask, a file
+that cannot be written); 2 bad options (nothing is written); 130 interrupted (--resume continues).
+"""
+
 
 class _NodesRefused(argparse.Action):
     """``convergence --nodes``: an error naming ``--meshes`` (without it, argparse would read ``--nodes`` as an
@@ -106,11 +127,28 @@ def register(subparsers: Any) -> None:
         "sweep",
         help="a parameter grid, warm-started, in parallel",
         parents=[*study, nodes_option(), solver_options(), model_option(STUDY_MODEL), scheme_option()],
+        epilog=SWEEP_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sw.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT")
     sw.add_argument("--workers", type=int, default=2)
     sw.add_argument("--scheduler", default=None, help="Dask scheduler address (needs pip install '.[cluster]')")
+    sw.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=SCHEDULER_TIMEOUT,
+        metavar="S",
+        help=f"seconds for the scheduler to answer (default {SCHEDULER_TIMEOUT:g})",
+    )
     sw.add_argument("--resume", action="store_true", help="skip the points already in OUT/points.jsonl")
+    sw.add_argument("--overwrite", action="store_true", help="discard the points of an earlier sweep in OUT")
+    sw.add_argument(
+        "--max-points",
+        type=int,
+        default=MAX_GRID_POINTS,
+        metavar="K",
+        help=f"largest grid allowed (default {MAX_GRID_POINTS})",
+    )
     sw.add_argument("--out", default="out/sweep")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(handler=_sweep)
@@ -166,9 +204,14 @@ def _print_table(rows: list[dict[str, Any]], cols: tuple[str, ...]) -> None:
 def _compare(args: argparse.Namespace) -> int:
     models = [m.replace("-", "_") for m in args.models]
     spec = _spec(args, models)
+    out = Path(args.out)
+    check_outputs(
+        {f"--out ({name})": out / name for name in ("compare.csv", "compare.json")},
+        figures={"--out (compare.png)": out / "compare.png"},
+        folders={"--out": out},
+    )
     rows, sols = compare(spec, models)
     _print_table(rows, COMPARE_COLUMNS)
-    out = Path(args.out)
     write_table(out / "compare.csv", COMPARE_COLUMNS, rows)
     write_study_json(out / "compare.json", {"spec": asdict(spec), "rows": rows})
     if sols:
@@ -180,6 +223,10 @@ def _compare(args: argparse.Namespace) -> int:
 def _convergence(args: argparse.Namespace) -> int:
     model = args.model.replace("-", "_")
     spec = _spec(args, [model])
+    out = Path(args.out)
+    check_outputs(
+        {f"--out ({name})": out / name for name in ("convergence.csv", "convergence.json")}, folders={"--out": out}
+    )
     res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
     _print_table(res["rows"], CONVERGENCE_COLUMNS)
     for scheme, s in res["schemes"].items():
@@ -188,31 +235,81 @@ def _convergence(args: argparse.Namespace) -> int:
             f"{scheme}: observed orders {orders}; smallest mesh with |replay phi(T) error| < "
             f"{args.replay_tol:g} rad: {_fmt(s['smallest_mesh_meeting_replay_tol'])}"
         )
-    out = Path(args.out)
     write_table(out / "convergence.csv", CONVERGENCE_COLUMNS, res["rows"])
     write_study_json(out / "convergence.json", res)
     return 0
 
 
+def _sweep_grid(args: argparse.Namespace) -> list[tuple[str, list[float]]]:
+    """The ``--vary`` values, each and together at most ``--max-points`` (checked before any grid is built)."""
+    if args.max_points < 1:
+        raise CliError(f"--max-points must be >= 1, got {args.max_points}")
+    varies = [parse_vary(v, args.max_points) for v in args.vary]
+    names = [n for n, _ in varies]
+    if len(set(names)) < len(names):
+        raise CliError(f"--vary: a parameter is varied twice ({', '.join(names)})")
+    size = grid_size(varies)
+    if size > args.max_points:
+        raise CliError(f"--vary: the grid has {size} points, more than --max-points {args.max_points}")
+    return varies
+
+
+def _check_points(spec: StudySpec, varies: list[tuple[str, list[float]]]) -> None:
+    """Every grid point's parameters with ``--set`` valid together (else a usage error, not failed rows)."""
+    base = KneeParameters()
+    for point in grid(varies):
+        try:
+            base.replace(**{**spec.changes, **point})
+        except (ValueError, KeyError) as exc:
+            shown = ", ".join(f"{k}={v:g}" for k, v in point.items())
+            raise CliError(f"--vary point {shown} with --set: {exc.args[0] if exc.args else exc}") from None
+
+
 def _sweep(args: argparse.Namespace) -> int:
+    """Handler of ``kneeocp sweep``; its exit status is documented in :data:`SWEEP_EPILOG`."""
     model = args.model.replace("-", "_")
     spec = _spec(args, [model])
     if args.workers < 1:
         raise CliError(f"--workers must be >= 1, got {args.workers}")
-    varies = [parse_vary(v) for v in args.vary]
-    rows = run_sweep(
-        spec,
-        model,
-        varies,
-        args.out,
-        workers=args.workers,
-        resume=args.resume,
-        scheduler=args.scheduler,
-        progress=not args.no_progress,
+    if not args.scheduler_timeout > 0 or args.scheduler_timeout == float("inf"):
+        raise CliError(f"--scheduler-timeout must be a finite number of seconds > 0, got {args.scheduler_timeout}")
+    if args.resume and args.overwrite:
+        raise CliError("--resume and --overwrite exclude each other")
+    varies = _sweep_grid(args)
+    _check_points(spec, varies)
+    out = Path(args.out)
+    check_outputs(
+        {f"--out ({name})": out / name for name in SWEEP_FILES if not name.endswith(".png")},
+        figures={"--out (sweep.png)": out / "sweep.png"},
+        folders={"--out": out},
     )
+    try:
+        rows = run_sweep(
+            spec,
+            model,
+            varies,
+            out,
+            workers=args.workers,
+            resume=args.resume,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+            overwrite=args.overwrite,
+            scheduler_timeout=args.scheduler_timeout,
+        )
+    except SweepError as exc:
+        raise CliFailure(str(exc)) from None
     names = [n for n, _ in varies]
     _print_table(rows, (*names, *SWEEP_SHOWN))
-    plot_sweep(rows, names, Path(args.out) / "sweep.png", spec.entry.objective_label)
+    plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label)
     failed = sum(not r.get("success") for r in rows)
     print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png; {len(rows) - failed}/{len(rows)} points converged")
+    errors = point_errors(rows)
+    if errors:
+        first = errors[0]
+        print(
+            f"kneeocp: error: {len(errors)} point(s) failed for a reason that is not the solver, first "
+            f"{first['status']}: {' '.join(str(first.get('message', '')).split())}",
+            file=sys.stderr,
+        )
+        return 1
     return 0

@@ -39,6 +39,7 @@ class StudySpec:
             object.__setattr__(self, "starts", entry.default_starts(self.variant))
         if self.starts < 1:
             raise ValueError(f"starts must be >= 1, got {self.starts}")
+        self.options()  # --nodes, --scheme, --degree, --hessian checked here, not in every point of a sweep
 
     @property
     def entry(self) -> ProblemEntry:

@@ -9,6 +9,11 @@ Each finished point is appended at once as one JSON line to ``points.jsonl`` in 
 fsynced), so an interrupted sweep keeps what it finished and ``resume=True`` skips those points. When the grid is
 done the full table is written atomically as ``sweep.csv`` and ``sweep.json``. A failed point is recorded with
 its status and no values; it never stops the sweep.
+
+The output folder is locked for the run (``sweep.lock``): a second sweep into it is refused. A journal holding
+points is never deleted unless asked (``overwrite=True``), ``resume=True`` needs the ``sweep_config.json`` of the
+same sweep, a write cut by a kill is dropped before the next record is appended, and nothing is written before
+the options, the journal and the scheduler have been checked (issue 17).
 """
 
 from __future__ import annotations
@@ -27,7 +32,16 @@ from ..files import write_study_json, write_table
 from ..summary import REPLAY_COLUMNS, solution_row
 from .grid import chains, grid, point_key
 from .spec import StudySpec, solve_spec
-from .sweep_workers import Progress, append, executor, read_done
+from .sweep_workers import (
+    SCHEDULER_TIMEOUT,
+    FolderLock,
+    Progress,
+    SweepError,
+    append,
+    drop_cut_line,
+    executor,
+    read_done,
+)
 
 VALUE_COLUMNS = (
     "success",
@@ -42,6 +56,15 @@ VALUE_COLUMNS = (
 )
 """Columns of ``sweep.csv`` after the varied parameters."""
 
+JOURNAL = "points.jsonl"
+"""The journal in the output folder: one JSON line per finished point."""
+
+CONFIG = "sweep_config.json"
+"""The sweep a journal belongs to (spec, model, grid); ``--resume`` needs it and must match it."""
+
+POINT_ERROR = "point_error"
+"""Key set (``True``) on a row that failed for a reason that is not the solver (the sweep then exits 1)."""
+
 
 def solve_point(
     spec: StudySpec, model: str, point: dict[str, float], warm: Solution | None
@@ -52,7 +75,13 @@ def solve_point(
     try:
         params = KneeParameters().replace(**{**spec.changes, **point})
     except (ValueError, KeyError) as exc:
-        row: dict[str, Any] = {**empty, "success": False, "status": "invalid_parameters", "message": str(exc)}
+        row: dict[str, Any] = {
+            **empty,
+            "success": False,
+            "status": "invalid_parameters",
+            "message": str(exc),
+            POINT_ERROR: True,
+        }
         return {**point, **row, "warm_started": False}, None
     sol: Solution | None = None
     try:
@@ -63,9 +92,33 @@ def solve_point(
             return solve_point(spec, model, point, None)
         row = solution_row(model, None, exc, time.perf_counter() - started)
     except Exception as exc:  # a crash or an unreachable target in one point must not stop the sweep
-        row = {**empty, "success": False, "status": type(exc).__name__, "message": str(exc)}
+        row = {**empty, "success": False, "status": type(exc).__name__, "message": str(exc), POINT_ERROR: True}
     row["warm_started"] = warm is not None
     return {**point, **row}, sol
+
+
+def _journal_state(out: Path, config_text: str, resume: bool, overwrite: bool) -> dict[str, dict[str, Any]]:
+    """The points to keep from ``OUT/points.jsonl``, after refusing what would lose or mislabel data.
+
+    Without ``resume``, a journal holding points is never deleted unless ``overwrite``; with ``resume``, the
+    journal must come with the ``sweep_config.json`` of this very sweep (else its values would be relabelled)."""
+    journal, config_path = out / JOURNAL, out / CONFIG
+    done = read_done(journal)
+    if resume:
+        if done and not config_path.exists():
+            raise SweepError(
+                f"{journal}: --resume without {CONFIG}: which sweep these {len(done)} points belong to is unknown; "
+                "use another --out (or --overwrite to start again)"
+            )
+        if config_path.exists() and config_path.read_text() != config_text:
+            raise SweepError(f"{out}: --resume with a different sweep than the one recorded there; use another --out")
+        return done
+    if done and not overwrite:
+        raise SweepError(
+            f"{journal} holds {len(done)} finished points: --resume to continue that sweep, or --overwrite to "
+            "discard them"
+        )
+    return {}
 
 
 def run_sweep(
@@ -77,47 +130,77 @@ def run_sweep(
     resume: bool = False,
     scheduler: Any = None,
     progress: bool = True,
+    overwrite: bool = False,
+    scheduler_timeout: float = SCHEDULER_TIMEOUT,
 ) -> list[dict[str, Any]]:
-    """Solve the grid; returns the rows in grid order (see the module docstring)."""
+    """Solve the grid; returns the rows in grid order (see the module docstring).
+
+    Nothing is written before everything that can fail early has been checked: the journal is read (and refused,
+    see :func:`_journal_state`), the scheduler connected; then ``OUT`` is locked for the run (:class:`FolderLock`)
+    and the checks are repeated under the lock. Raises :class:`SweepError` for what it refuses."""
+    if resume and overwrite:
+        raise ValueError("--resume and --overwrite exclude each other")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    journal = out / "points.jsonl"
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {out}: is a file, not a folder")
+    journal = out / JOURNAL
     pts = grid(varies)
     config = {"spec": asdict(spec), "model": model, "vary": [[n, v] for n, v in varies]}
     config_text = json.dumps(config, sort_keys=True, default=repr)
-    config_path = out / "sweep_config.json"
-    if resume and config_path.exists() and config_path.read_text() != config_text:
-        raise ValueError(f"{out}: --resume with a different sweep than the one recorded there; use another --out")
-    if not resume and journal.exists():
-        journal.unlink()
-    write_text_atomic(config_path, config_text)
-    done = read_done(journal) if resume else {}
+    _journal_state(out, config_text, resume, overwrite)  # refuse before connecting or touching a file
+    submit, wait_first, close = executor(workers, scheduler, scheduler_timeout)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with FolderLock(out):
+            done = _journal_state(out, config_text, resume, overwrite)
+            if not resume and journal.exists():
+                journal.unlink()  # empty, or --overwrite
+            drop_cut_line(journal)
+            write_text_atomic(out / CONFIG, config_text)
+            _run_chains(spec, model, pts, workers, journal, done, progress, submit, wait_first)
+            rows = [done[point_key(p)] for p in pts]
+            table = [{k: v for k, v in r.items() if k != "_key"} for r in rows]
+            write_sweep_table(out, [n for n, _ in varies], table, config)
+    finally:
+        close()
+    return table
+
+
+def _run_chains(
+    spec: StudySpec,
+    model: str,
+    pts: list[dict[str, float]],
+    workers: int,
+    journal: Path,
+    done: dict[str, dict[str, Any]],
+    progress: bool,
+    submit: Any,
+    wait_first: Any,
+) -> None:
+    """Solve the points not in ``done``, chain by chain, each finished point appended to the journal at once."""
     todo_chains = [[p for p in chain if point_key(p) not in done] for chain in chains(pts, workers)]
     todo_chains = [c for c in todo_chains if c]
     bar = Progress(len(pts), len(pts) - sum(len(c) for c in todo_chains), progress)
-    submit, wait_first, close = executor(workers, scheduler)
-    try:
-        running: dict[Any, tuple[int, int]] = {}
-        for ci, chain in enumerate(todo_chains):
-            running[submit(solve_point, spec, model, chain[0], None)] = (ci, 0)
-        while running:
-            for fut in wait_first(set(running)):
-                ci, i = running.pop(fut)
-                row, sol = fut.result()
-                key = point_key(todo_chains[ci][i])
-                record = {"_key": key, **row}
-                append(journal, record)
-                done[key] = record
-                bar.step(", ".join(f"{k}={v:g}" for k, v in todo_chains[ci][i].items()) + f" {row['status']}")
-                if i + 1 < len(todo_chains[ci]):
-                    warm = sol if row.get("success") else None
-                    running[submit(solve_point, spec, model, todo_chains[ci][i + 1], warm)] = (ci, i + 1)
-    finally:
-        close()
-    rows = [done[point_key(p)] for p in pts]
-    table = [{k: v for k, v in r.items() if k != "_key"} for r in rows]
-    write_sweep_table(out, [n for n, _ in varies], table, config)
-    return table
+    running: dict[Any, tuple[int, int]] = {}
+    for ci, chain in enumerate(todo_chains):
+        running[submit(solve_point, spec, model, chain[0], None)] = (ci, 0)
+    while running:
+        for fut in wait_first(set(running)):
+            ci, i = running.pop(fut)
+            row, sol = fut.result()
+            key = point_key(todo_chains[ci][i])
+            record = {"_key": key, **row}
+            append(journal, record)
+            done[key] = record
+            bar.step(", ".join(f"{k}={v:g}" for k, v in todo_chains[ci][i].items()) + f" {row['status']}")
+            if i + 1 < len(todo_chains[ci]):
+                warm = sol if row.get("success") else None
+                running[submit(solve_point, spec, model, todo_chains[ci][i + 1], warm)] = (ci, i + 1)
+
+
+def point_errors(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows that failed for a reason that is not the solver's answer (a crash, parameters out of range)."""
+    return [r for r in rows if r.get(POINT_ERROR)]
 
 
 def write_sweep_table(out: Path, names: list[str], rows: list[dict[str, Any]], config: dict[str, Any]) -> None:
