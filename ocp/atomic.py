@@ -13,12 +13,16 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
     """Write a file through ``write(handle)`` into a temporary file beside ``path``, then move it into place.
 
     The target either keeps its old content or gets the complete new one; the temporary file is removed on
-    any error. Parent folders are created. The file gets the permissions a plain ``open`` would give it
-    (``0o666`` less the umask; ``mkstemp`` alone leaves ``0o600``).
+    any error, and an ``OSError`` names ``path`` (never the temporary file). Parent folders are created. The
+    file gets the permissions a plain ``open`` would give it (``0o666`` less the umask; ``mkstemp`` alone leaves
+    ``0o600``).
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise _naming(exc, target) from exc
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -28,11 +32,20 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise _naming(exc, target) from exc
         raise
     return target
+
+
+def _naming(exc: OSError, target: Path) -> OSError:
+    """The same kind of error (``IsADirectoryError``, ...) with the caller's path as its file name."""
+    if exc.errno is None:
+        return exc
+    return type(exc)(exc.errno, exc.strerror, os.fspath(target))
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:

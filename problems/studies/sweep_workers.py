@@ -192,7 +192,7 @@ def probe_scheduler(address: str, timeout: float) -> None:
                 more = sock.recv(56)
             except OSError:
                 more = b""
-            shown = (head + more).split(b"\n")[0][:60]
+            shown = (head + more).splitlines()[0][:60]
             raise SweepError(f"--scheduler {address}: answered {shown!r}: not a Dask scheduler")
 
 
