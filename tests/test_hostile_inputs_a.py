@@ -259,7 +259,7 @@ with open(path, "a") as fh:
 
 def test_item3_resume_after_a_write_cut_mid_line_records_the_next_point(tmp_path, inline_sweep):
     spec, varies = StudySpec(nodes=10), [("Bm", [0.0, 1.0, 2.0])]
-    run_sweep(spec, "minimal", varies, tmp_path, progress=False)  # the sweep and its config
+    run_sweep(spec, "minimal", varies, tmp_path, workers=1, progress=False)  # the sweep and its config, in order
     journal = tmp_path / JOURNAL
     records = journal.read_text().splitlines()
     journal.unlink()
@@ -273,7 +273,7 @@ def test_item3_resume_after_a_write_cut_mid_line_records_the_next_point(tmp_path
         writer.wait(timeout=10)
     assert not journal.read_bytes().endswith(b"\n"), "the writer was killed mid-line"
     assert list(read_done(journal)) == [point_key({"Bm": 0.0})]
-    rows = run_sweep(spec, "minimal", varies, tmp_path, resume=True, progress=False)
+    rows = run_sweep(spec, "minimal", varies, tmp_path, workers=1, resume=True, progress=False)
     assert [r["objective"] for r in rows] == [0.25, 1.25, 2.25]
     lines = journal.read_text().splitlines()
     assert [json.loads(line)["Bm"] for line in lines] == [0.0, 1.0, 2.0], "every finished point durably recorded"
@@ -469,11 +469,13 @@ def test_item15_workers_exit_when_the_sweep_is_killed(tmp_path):
     workers: set[int] = set()
     try:
         deadline = time.time() + 120
-        while time.time() < deadline and len(workers) < 3:  # two workers and the resource tracker
+        while time.time() < deadline and len(workers) < 2:
             workers |= _children(proc.pid)
             time.sleep(0.1)
         assert len(workers) >= 2, "the sweep started its workers"
-        time.sleep(1.0)  # the workers are up and solving
+        for _ in range(10):  # the workers are up and solving; the resource tracker is among the children too
+            time.sleep(0.1)
+            workers |= _children(proc.pid)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
         deadline = time.time() + 30
