@@ -15,7 +15,7 @@ from typing import Any, NoReturn, Protocol
 
 from dynamics import SimulationFailed
 
-from . import replay, reproduce, simulate, solve, studies
+from . import replay, reproduce, simulate, solve, studies, track
 from .errors import CliError
 from .solve_options import with_antagonist
 
@@ -28,8 +28,9 @@ class Command(Protocol):
     def register(self, subparsers: Any) -> None: ...
 
 
-COMMANDS: list[Command] = [simulate, reproduce, solve, replay, studies]
-"""Subcommand modules in help order: simulate, reproduce, solve, replay, then compare, convergence, sweep (studies)."""
+COMMANDS: list[Command] = [simulate, reproduce, solve, replay, studies, track]
+"""Subcommand modules in help order: simulate, reproduce, solve, replay, then compare, convergence, sweep (studies),
+track and export."""
 
 
 class _Parser(argparse.ArgumentParser):
