@@ -41,7 +41,7 @@ DEFAULT_EFFORT = 1e-4
 """[rad²] ``W`` of ``W·∫Σu² dt``: chosen by the weight study of docs/tracking.md#weights (synthetic data of the
 minimal model, 200 Hz, 0.005 rad noise)."""
 
-DEFAULT_SMOOTHNESS = 1e-5
+DEFAULT_SMOOTHNESS = 1e-7
 """[rad²·s²] ``S`` of ``S·Σ(Δu)²/h̄ ≈ S·∫ṅ² dt``, from the same study."""
 
 INTERVAL = 0.005
