@@ -17,7 +17,7 @@ from typing import Any, NoReturn, Protocol
 
 from dynamics import SimulationFailed
 
-from . import params, replay, reproduce, simulate, solve, studies
+from . import params, replay, reproduce, simulate, solve, studies, track
 from .errors import CliError, CliFailure
 from .solve_options import with_antagonist
 
@@ -30,9 +30,9 @@ class Command(Protocol):
     def register(self, subparsers: Any) -> None: ...
 
 
-COMMANDS: list[Command] = [simulate, reproduce, solve, replay, studies, params]
+COMMANDS: list[Command] = [simulate, reproduce, solve, replay, studies, track, params]
 """Subcommand modules in help order: simulate, reproduce, solve, replay, then compare, convergence, sweep (studies),
-params."""
+track and export, params."""
 
 
 class _Parser(argparse.ArgumentParser):
