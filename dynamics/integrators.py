@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -84,6 +85,34 @@ class Piece:
     counts: dict[str, int]
 
 
+@dataclass
+class WorkBudget:
+    """The work a simulation may spend in the scipy methods: right-hand-side evaluations (``max_evaluations``,
+    over all segments) and wall time (``max_seconds`` from ``started``, a ``time.perf_counter()``)."""
+
+    max_evaluations: int
+    max_seconds: float
+    started: float
+    evaluations: int = 0
+
+    def spend(self, t: float) -> None:
+        """Count one evaluation (at time ``t``); raise :class:`WorkBudgetSpent` when the budget is used up."""
+        self.evaluations += 1
+        if self.evaluations > self.max_evaluations:
+            raise WorkBudgetSpent(
+                f"work budget spent: {self.max_evaluations} right-hand-side evaluations (max_evaluations) "
+                f"without reaching the final time, at t = {t:.6g} s"
+            )
+        if self.evaluations % 1000 == 0 and time.perf_counter() - self.started > self.max_seconds:
+            raise WorkBudgetSpent(
+                f"work budget spent: {self.max_seconds:g} s of wall time (max_seconds), at t = {t:.6g} s"
+            )
+
+
+class WorkBudgetSpent(Exception):
+    """Raised inside the right-hand side when the :class:`WorkBudget` is used up (caught by :func:`scipy_piece`)."""
+
+
 @functools.cache
 def _normalised_grid(intervals: int) -> np.ndarray:
     """Output times in ``τ ∈ [0, 1]``: ``intervals`` equal intervals, the first ones replaced by a geometric
@@ -105,6 +134,17 @@ def _grid_intervals(span: float) -> int:
     :data:`CVODES_MIN_INTERVALS` (powers of two, so that few integrators are built and each is reused)."""
     need = max(CVODES_MIN_INTERVALS, math.ceil(span / CVODES_OUTPUT_STEP - 1e-9))
     return 1 << (need - 1).bit_length()
+
+
+def cvodes_samples(span: float) -> int:
+    """Output samples of a cvodes segment of length ``span`` [s]: its grid's size, or for grids beyond 2^16
+    intervals (which are not built here) an upper bound, the intervals plus the geometric head."""
+    intervals = _grid_intervals(span)
+    if intervals <= 1 << 16:
+        return int(_normalised_grid(intervals).size)
+    d = 1.0 / intervals
+    growth = math.log(min(d / CVODES_HEAD_GROWTH, 1.0) / (1e-3 * d)) / math.log1p(CVODES_HEAD_GROWTH)
+    return intervals + 2 + math.ceil(growth)
 
 
 @functools.lru_cache(maxsize=256)
@@ -216,11 +256,14 @@ def scipy_piece(
     rtol: float,
     atol: np.ndarray,
     max_step: float,
+    budget: WorkBudget | None = None,
 ) -> Piece:
     f = ode_function(model, smoothing)
     jac = jacobian_function(model, smoothing)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        if budget is not None:
+            budget.spend(t)
         dy = np.asarray(f(y, nfun(t), pv)).ravel()
         if not np.all(np.isfinite(dy)):
             raise ValueError(f"non-finite state derivative at t = {t:.6g} s (state {y})")
@@ -233,6 +276,8 @@ def scipy_piece(
         res = solve_ivp(
             rhs, (ta, tb), x, method=method, jac=rjac, rtol=rtol, atol=atol, dense_output=True, max_step=max_step
         )
+    except WorkBudgetSpent as exc:
+        raise SimulationFailed(f"{model.name}: {method} on [{ta:.6g}, {tb:.6g}] s: {exc}") from None
     except (ValueError, ArithmeticError) as exc:  # scipy raises these on inf/NaN states or degenerate spans
         raise SimulationFailed(f"{model.name}: {method} failed on [{ta:.6g}, {tb:.6g}] s: {exc}") from exc
     if not res.success:

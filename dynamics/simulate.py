@@ -34,6 +34,7 @@ What cvodes does not do as well:
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -42,7 +43,7 @@ import numpy as np
 from .base import Model, ode_function
 from .components import Smoothing
 from .controls import AFFINE_CONTROLS, AnyInputs, Inputs, as_inputs
-from .integrators import Piece, cvodes_piece, scipy_piece
+from .integrators import Piece, WorkBudget, cvodes_piece, cvodes_samples, scipy_piece
 from .trajectory import LazyOutputs, SimulationFailed, Trajectory
 
 METHODS: tuple[str, ...] = ("cvodes", "LSODA", "BDF", "Radau")
@@ -54,6 +55,20 @@ DEFAULT_METHOD = "cvodes"
 DEFAULT_FALLBACK = "Radau"
 """Where cvodes fails (or cannot take the input), :func:`simulate` integrates the segment with this method: Radau
 finished every case we tried, where LSODA stalls on some (see docs/decisions.md#lsoda-stalls)."""
+
+
+MAX_T_FINAL = 3600.0
+"""Longest horizon [s] :func:`simulate` integrates: an hour, 1200 times the thesis' 3 s runs; the cvodes output grid
+(1 ms) of one hour is 2^22 samples, about 200 MB for six states."""
+
+MAX_OUTPUT_SAMPLES = 5_000_000
+"""Most cvodes output samples of one simulation, over all its input segments (each at least a few hundred: see
+:func:`~dynamics.integrators.cvodes_samples`); more would exhaust the memory before the integration starts."""
+
+MAX_EVALUATIONS = 1_000_000
+"""Default work budget of one simulation: right-hand-side evaluations of the scipy methods (Radau's 24 thesis runs
+took about 11 000 each; an input that makes the model infinitely stiff, e.g. ``Mm = 1e-9, Bm = 0``, would otherwise
+run without end). cvodes is bounded by its ``max_num_steps`` per output interval instead."""
 
 
 def _segment_times(control: Inputs, t0: float, tf: float) -> list[float]:
@@ -81,6 +96,8 @@ def simulate(
     max_step: float = np.inf,
     smoothing: Smoothing | None = None,
     fallback: str | None = DEFAULT_FALLBACK,
+    max_evaluations: int = MAX_EVALUATIONS,
+    max_seconds: float = math.inf,
 ) -> Trajectory:
     """Integrate ``model`` from ``x0`` (default: ``model.rest_state``) under ``control`` on ``[t0, t_final]``.
 
@@ -93,6 +110,10 @@ def simulate(
     any input segment on which CVODES fails (module docstring: sustained activation of the models with muscle
     mass); ``Trajectory.method`` and ``message`` say where. ``fallback=None``: no second try, the failure raises.
 
+    ``max_evaluations`` and ``max_seconds`` are the work budget of the scipy methods (right-hand-side evaluations
+    over the whole simulation, wall time); spent, the simulation raises :class:`SimulationFailed` naming it. The
+    horizon is at most :data:`MAX_T_FINAL` and the cvodes output grid at most :data:`MAX_OUTPUT_SAMPLES` samples.
+
     Raises :class:`SimulationFailed` with the integrator's message (CVODES': CasADi's, naming CVODES' flag) if it
     stops early, ``ValueError`` on bad input. ``smoothing=None`` integrates the exact model (the default, and what
     replay uses).
@@ -102,6 +123,12 @@ def simulate(
     control = as_inputs(model.input_names, control)
     if not np.isfinite(t_final) or t_final <= t0:
         raise ValueError(f"t_final must be a finite time > t0 = {t0:g} s, got {t_final:g}")
+    if t_final - t0 > MAX_T_FINAL:
+        raise ValueError(f"the horizon t_final - t0 = {t_final - t0:g} s exceeds MAX_T_FINAL = {MAX_T_FINAL:g} s")
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) or max_evaluations < 1:
+        raise ValueError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
+    if not max_seconds > 0:
+        raise ValueError(f"max_seconds must be > 0, got {max_seconds!r}")
     x = model.rest_state(p) if x0 is None else np.asarray(x0, dtype=float).copy()
     if x.shape != (model.n_states,) or not np.all(np.isfinite(x)):
         raise ValueError(f"x0 must be {model.n_states} finite values ({', '.join(model.state_names)}), got {x0!r}")
@@ -131,10 +158,19 @@ def simulate(
     pieces: list[Piece] = []
     started = time.perf_counter()
     bounds = _segment_times(control, t0, t_final)
+    if method == "cvodes":
+        samples = sum(cvodes_samples(tb - ta) for ta, tb in zip(bounds[:-1], bounds[1:], strict=True))
+        if samples > MAX_OUTPUT_SAMPLES:
+            raise ValueError(
+                f"cvodes would sample {samples} output times ({len(bounds) - 1} input segments over "
+                f"{t_final - t0:g} s), more than MAX_OUTPUT_SAMPLES = {MAX_OUTPUT_SAMPLES}: shorten the horizon or "
+                "use fewer input breakpoints"
+            )
+    budget = WorkBudget(max_evaluations, max_seconds, started)
     for ta, tb in zip(bounds[:-1], bounds[1:], strict=True):
         nfun = control.on_segment(ta, tb)
         if method != "cvodes":
-            piece = scipy_piece(model, smoothing, x, pv, nfun, ta, tb, method, rtol, atol, max_step)
+            piece = scipy_piece(model, smoothing, x, pv, nfun, ta, tb, method, rtol, atol, max_step, budget)
         else:
             try:
                 piece = cvodes_piece(model, smoothing, x, pv, nfun, ta, tb, rtol, atol_scale, max_step)
@@ -142,7 +178,7 @@ def simulate(
                 if fallback is None:
                     raise
                 try:
-                    piece = scipy_piece(model, smoothing, x, pv, nfun, ta, tb, fallback, rtol, atol, max_step)
+                    piece = scipy_piece(model, smoothing, x, pv, nfun, ta, tb, fallback, rtol, atol, max_step, budget)
                 except SimulationFailed as again:
                     raise SimulationFailed(f"{again}; before that, {exc}") from exc
                 notes.append(f"[{ta:.6g}, {tb:.6g}] s with {fallback} after {exc}")

@@ -34,6 +34,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sps
 
 from dynamics import Model, ode_function, outputs_function
 
@@ -116,8 +117,15 @@ def point_times(fractions: np.ndarray, tau: np.ndarray, T: float) -> np.ndarray:
     return T * np.concatenate([[0.0], inner.ravel()])
 
 
-def _sparse(a: np.ndarray) -> ca.DM:
-    """A numeric matrix as a sparse CasADi DM (only its nonzeros enter the expression graph)."""
+def _sparse(a: np.ndarray | sps.spmatrix) -> ca.DM:
+    """A numeric matrix (dense or scipy.sparse) as a sparse CasADi DM (only its nonzeros enter the expression
+    graph), nonzeros in column-major order, the order of CasADi's."""
+    if sps.issparse(a):
+        csc = sps.csc_matrix(a)
+        csc.eliminate_zeros()
+        csc.sort_indices()
+        sp = ca.Sparsity(csc.shape[0], csc.shape[1], csc.indptr.tolist(), csc.indices.tolist())
+        return ca.DM(sp, csc.data.tolist())
     cols, rows = np.nonzero(a.T)  # column-major, the order of CasADi's nonzeros
     sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], rows.tolist(), cols.tolist())
     return ca.DM(sp, a[rows, cols].tolist())

@@ -14,6 +14,11 @@ from .schemes import LGR, Scheme, scheme_from_description, scheme_from_name
 CONTINUATION_FROM = 150
 """Smallest ``n_intervals`` solved by mesh continuation (see ``CollocationOptions.continuation``)."""
 
+MAX_INTERVALS = 20_000
+"""Most mesh intervals ``n_intervals`` a transcription takes: IPOPT's memory grows about linearly in ``N`` (the
+defect matrices are sparse) and runs out of a workstation's memory well before ``N = 10^5`` (see
+docs/decisions.md#max-intervals)."""
+
 HESSIANS = ("limited-memory", "exact")
 """IPOPT's Hessian approximations: L-BFGS (the default) or CasADi's exact Hessian."""
 
@@ -130,8 +135,9 @@ class CollocationOptions:
     ipopt: IpoptSettings = field(default_factory=IpoptSettings)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_intervals, int) or isinstance(self.n_intervals, bool) or self.n_intervals < 2:
-            raise ValueError(f"CollocationOptions.n_intervals must be an integer >= 2, got {self.n_intervals!r}")
+        n = self.n_intervals
+        if not isinstance(n, int) or isinstance(n, bool) or not 2 <= n <= MAX_INTERVALS:
+            raise ValueError(f"CollocationOptions.n_intervals must be an integer in [2, {MAX_INTERVALS}], got {n!r}")
         if isinstance(self.scheme, str):
             object.__setattr__(self, "scheme", scheme_from_name(self.scheme))
         if not isinstance(self.scheme, Scheme):

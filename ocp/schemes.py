@@ -17,10 +17,23 @@ from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sps
 
-Defects = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+Defects = tuple[np.ndarray, np.ndarray, sps.csc_matrix, sps.csc_matrix, np.ndarray]
 """``(cols, ks, A, B, def_k)``: the dynamics are evaluated at point ``cols[e]`` with interval ``ks[e]``'s input;
-defect ``d`` (of interval ``def_k[d]``) is ``Σ_c X[:, c]·A[c, d] − h·Σ_e F[:, e]·B[e, d]``."""
+defect ``d`` (of interval ``def_k[d]``) is ``Σ_c X[:, c]·A[c, d] − h·Σ_e F[:, e]·B[e, d]``. ``A`` and ``B`` are
+sparse (a few nonzeros per column): dense, they would take ``O(N²)`` memory (42 GB at ``N = 10^5``)."""
+
+
+def sparse_columns(
+    shape: tuple[int, int], rows: list[np.ndarray], cols: list[np.ndarray], values: list[np.ndarray]
+) -> sps.csc_matrix:
+    """A sparse matrix of the given entries (each position once), without explicit zeros, indices sorted."""
+    r, c, v = (np.concatenate(parts) for parts in (rows, cols, values))
+    a = sps.csc_matrix((v.astype(float), (r.astype(int), c.astype(int))), shape=shape)
+    a.eliminate_zeros()
+    a.sort_indices()
+    return a
 
 
 def lagrange_basis(tau: np.ndarray) -> list[np.poly1d]:
@@ -133,11 +146,13 @@ class LGR(Scheme):
         m = self.m
         cols = (np.arange(N)[:, None] * m + np.arange(1, m + 1)[None, :]).ravel()
         ks = np.repeat(np.arange(N), m)
-        A = np.zeros((N * m + 1, N * m))
-        for k in range(N):
-            for j in range(1, m + 1):
-                A[k * m : k * m + m + 1, k * m + j - 1] = self.derivative[:, j]
-        return cols, ks, A, np.eye(N * m), ks.copy()
+        # column k·m + j − 1 holds dℓ_r/dτ(τ_j) at rows k·m + r, r = 0 … m
+        r = np.arange(m + 1)
+        rows = [k * m + r for k in range(N) for j in range(1, m + 1)]
+        columns = [np.full(m + 1, k * m + j - 1) for k in range(N) for j in range(1, m + 1)]
+        values = [self.derivative[:, j] for _ in range(N) for j in range(1, m + 1)]
+        A = sparse_columns((N * m + 1, N * m), rows, columns, values)
+        return cols, ks, A, sps.identity(N * m, format="csc"), ks.copy()
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "degree": self.degree}
@@ -172,14 +187,20 @@ class HermiteSimpson(Scheme):
 
     def defect_matrices(self, N: int) -> Defects:
         cols, ks = _all_points(N, 2)
-        A = np.zeros((2 * N + 1, 2 * N))
-        B = np.zeros((3 * N, 2 * N))
+        ar, ac, av, br, bc, bv = [], [], [], [], [], []
         for k in range(N):
             c0 = 2 * k
-            A[[c0, c0 + 1, c0 + 2], 2 * k] = [-0.5, 1.0, -0.5]  # x_m − (x0 + x1)/2 − h/8·(f0 − f1)
-            B[[3 * k, 3 * k + 2], 2 * k] = [1.0 / 8.0, -1.0 / 8.0]
-            A[[c0, c0 + 2], 2 * k + 1] = [-1.0, 1.0]  # x1 − x0 − h/6·(f0 + 4 f_m + f1)
-            B[[3 * k, 3 * k + 1, 3 * k + 2], 2 * k + 1] = [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0]
+            ar += [np.array([c0, c0 + 1, c0 + 2]), np.array([c0, c0 + 2])]
+            ac += [np.full(3, 2 * k), np.full(2, 2 * k + 1)]
+            av += [np.array([-0.5, 1.0, -0.5]), np.array([-1.0, 1.0])]  # x_m − (x0 + x1)/2; x1 − x0
+            br += [np.array([3 * k, 3 * k + 2]), np.array([3 * k, 3 * k + 1, 3 * k + 2])]
+            bc += [np.full(2, 2 * k), np.full(3, 2 * k + 1)]
+            bv += [
+                np.array([1.0 / 8.0, -1.0 / 8.0]),
+                np.array([1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0]),
+            ]  # h/8·(f0 − f1); h/6·(f0 + 4 f_m + f1)
+        A = sparse_columns((2 * N + 1, 2 * N), ar, ac, av)
+        B = sparse_columns((3 * N, 2 * N), br, bc, bv)
         return cols, ks, A, B, np.repeat(np.arange(N), 2)
 
     def interpolate(
@@ -213,11 +234,9 @@ class Trapezoidal(Scheme):
 
     def defect_matrices(self, N: int) -> Defects:
         cols, ks = _all_points(N, 1)
-        A = np.zeros((N + 1, N))
-        B = np.zeros((2 * N, N))
-        for k in range(N):
-            A[[k, k + 1], k] = [-1.0, 1.0]  # x1 − x0 − h/2·(f0 + f1)
-            B[[2 * k, 2 * k + 1], k] = [0.5, 0.5]
+        k = np.arange(N)
+        A = sparse_columns((N + 1, N), [k, k + 1], [k, k], [np.full(N, -1.0), np.full(N, 1.0)])  # x1 − x0
+        B = sparse_columns((2 * N, N), [2 * k, 2 * k + 1], [k, k], [np.full(N, 0.5), np.full(N, 0.5)])  # h/2·(f0 + f1)
         return cols, ks, A, B, np.arange(N)
 
 

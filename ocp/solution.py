@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import platform
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,8 +28,9 @@ import scipy
 from dynamics import Inputs, PiecewiseConstant, Smoothing, get_model, ode_function, outputs_function
 
 from .atomic import write_atomic
+from .collocation import point_times
 from .mesh import MeshLayout
-from .options import CollocationOptions
+from .options import MAX_INTERVALS, CollocationOptions
 from .problem import OcpProblem
 
 FORMAT = "kneeocp-solution/2"
@@ -272,36 +276,165 @@ class Solution:
 
     @staticmethod
     def load(path: str, model: Any = None) -> Solution:
-        """Read a file written by :meth:`save`; raises :class:`SolutionFileError` when it is not one. ``model``: the
-        model object for a model not in :data:`dynamics.MODELS` (its name must match the file's)."""
+        """Read a file written by :meth:`save`; raises :class:`SolutionFileError` naming ``path`` when it is not one.
+        ``model``: the model object for a model not in :data:`dynamics.MODELS` (its name must match the file's).
+
+        Only the archive's known members are read, each after its declared shape and size were checked against
+        what the metadata implies (a small file cannot make it decompress gigabytes), never with pickles."""
         try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
+            archive = zipfile.ZipFile(path)
         except FileNotFoundError:
             raise
-        except Exception as exc:  # zip/npz errors come in many types
-            raise SolutionFileError(f"{path}: not a readable solution file ({exc})") from None
-        if "meta" not in arrays:
-            raise SolutionFileError(f"{path}: not a kneeocp solution file (no metadata)")
-        try:
-            meta = json.loads(arrays["meta"].tobytes().decode("utf-8"))
-        except Exception as exc:
-            raise SolutionFileError(f"{path}: corrupt metadata ({exc})") from None
-        fmt = meta.get("format") if isinstance(meta, dict) else None
-        if fmt not in FORMATS_READ:
+        except IsADirectoryError:
+            raise SolutionFileError(f"{path}: is a directory, not a kneeocp solution file") from None
+        except (zipfile.BadZipFile, ValueError, EOFError, OSError):
             raise SolutionFileError(
-                f"{path}: not a kneeocp solution file this version reads "
-                f"(format {fmt!r}; it reads {', '.join(FORMATS_READ)})"
-            )
-        if fmt == "kneeocp-solution/1":
-            meta, arrays = _upgrade_format_1(meta, arrays)
-        required = {"tau", "t_points", "x_points", "u"}
-        if not required <= set(arrays):
-            raise SolutionFileError(f"{path}: not a kneeocp solution file (missing {sorted(required - set(arrays))})")
+                f"{path}: not a kneeocp solution file (not a readable solution file: no .npz archive, or a cut one)"
+            ) from None
+        with archive:
+            try:
+                meta, arrays = _read_archive(archive, model)
+            except SolutionFileError as exc:
+                raise SolutionFileError(f"{path}: {exc}") from None
+            except (zipfile.BadZipFile, EOFError, OSError, ValueError, zlib.error) as exc:
+                raise SolutionFileError(f"{path}: not a readable kneeocp solution file ({exc})") from None
         try:
+            if meta["format"] == "kneeocp-solution/1":
+                meta, arrays = _upgrade_format_1(meta, arrays)
             return _from_meta(meta, arrays, model)
-        except (KeyError, TypeError, ValueError) as exc:
+        except SolutionFileError as exc:
+            raise SolutionFileError(f"{path}: {exc}") from None
+        except KeyError as exc:
+            raise SolutionFileError(f"{path}: inconsistent solution file (missing entry {exc})") from None
+        except (TypeError, ValueError, AttributeError, OverflowError) as exc:
             raise SolutionFileError(f"{path}: inconsistent solution file ({exc})") from None
+
+
+MEMBERS = ("meta", "tau", "t_points", "x_points", "u", "n")
+"""The archive members a solution file may hold (``n``: format 1's single input); any other is refused."""
+
+MAX_META_BYTES = 1 << 20
+"""Largest metadata record read [bytes] (a solution's is a few kB, its mesh fractions included)."""
+
+
+def _member_header(archive: zipfile.ZipFile, name: str) -> tuple[zipfile.ZipInfo, tuple[int, ...], np.dtype, int]:
+    """The ``.npy`` member ``name``'s zip entry, shape, dtype and header length, read without its data."""
+    info = archive.getinfo(f"{name}.npy")
+    with archive.open(info) as fp:
+        version = np.lib.format.read_magic(fp)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(fp)
+        else:
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
+        header = fp.tell()
+    if dtype.hasobject or fortran:
+        raise SolutionFileError(f"not a kneeocp solution file (member {name} holds {dtype} data)")
+    return info, shape, dtype, header
+
+
+def _member(archive: zipfile.ZipFile, name: str, shape: tuple[int, ...], kinds: str = "fiu") -> np.ndarray:
+    """Member ``name`` read after checking that its declared shape is ``shape`` and its size what that needs."""
+    info, declared, dtype, header = _member_header(archive, name)
+    if dtype.kind not in kinds:
+        raise SolutionFileError(f"not a kneeocp solution file (member {name} holds {dtype} data)")
+    if declared != shape:
+        raise SolutionFileError(
+            f"inconsistent solution file (array shapes do not match the metadata: {name} {declared}, not {shape})"
+        )
+    if info.file_size != header + int(np.prod(shape, dtype=np.int64)) * dtype.itemsize:
+        raise SolutionFileError(f"inconsistent solution file (member {name} declares {info.file_size} bytes)")
+    with archive.open(info) as fp:
+        return np.lib.format.read_array(fp, allow_pickle=False)
+
+
+def _read_archive(archive: zipfile.ZipFile, model: Any = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The metadata record and the arrays of a solution archive, each member checked before it is read."""
+    names = archive.namelist()
+    unknown = [n for n in names if not n.endswith(".npy") or n.removesuffix(".npy") not in MEMBERS]
+    if unknown:
+        raise SolutionFileError(f"not a kneeocp solution file (unknown member {unknown[0]!r})")
+    if "meta.npy" not in names:
+        raise SolutionFileError("not a kneeocp solution file (no metadata)")
+    _, shape, _, _ = _member_header(archive, "meta")
+    if len(shape) != 1 or shape[0] > MAX_META_BYTES:
+        raise SolutionFileError(f"not a kneeocp solution file (metadata of shape {shape})")
+    raw = _member(archive, "meta", shape, kinds="u")
+    try:
+        meta = json.loads(raw.tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise SolutionFileError(f"not a kneeocp solution file (corrupt metadata: {exc})") from None
+    fmt = meta.get("format") if isinstance(meta, dict) else None
+    if fmt not in FORMATS_READ:
+        raise SolutionFileError(
+            f"not a kneeocp solution file this version reads (format {fmt!r}; it reads {', '.join(FORMATS_READ)})"
+        )
+    shapes = _expected_shapes(meta, model)
+    missing = sorted(k for k in shapes if f"{k}.npy" not in names)
+    if missing:
+        raise SolutionFileError(f"not a kneeocp solution file (missing {missing})")
+    return meta, {k: _member(archive, k, s) for k, s in shapes.items()}
+
+
+def _expected_shapes(meta: dict[str, Any], model: Any = None) -> dict[str, tuple[int, ...]]:
+    """The array shapes the metadata implies: ``N`` intervals of ``m`` points, the states and inputs named (by the
+    record, or by its model for a format-1 file without names)."""
+    from .schemes import scheme_from_description, scheme_from_name
+
+    try:
+        od = meta["options"]
+        if "state_names" in meta and "input_names" in meta:
+            ns, nu = len(meta["state_names"]), len(meta["input_names"])
+        else:
+            named = model if model is not None else get_model(meta["problem"]["model"])
+            ns, nu = named.n_states, named.n_inputs
+        if meta["format"] == "kneeocp-solution/1":
+            scheme = scheme_from_name(od["scheme"], od.get("degree"))
+        else:
+            scheme = scheme_from_description(od["scheme"])
+        N = od["n_intervals"]
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise SolutionFileError(f"inconsistent solution file (options or names unreadable: {exc})") from None
+    if not isinstance(N, int) or isinstance(N, bool) or not 2 <= N <= MAX_INTERVALS:
+        raise SolutionFileError(
+            f"inconsistent solution file (n_intervals {N!r} not an integer in [2, {MAX_INTERVALS}])"
+        )
+    m, points = scheme.m, N * scheme.m + 1
+    shapes: dict[str, tuple[int, ...]] = {"tau": (m + 1,), "t_points": (points,), "x_points": (ns, points)}
+    if meta["format"] == "kneeocp-solution/1":
+        shapes["n"] = (N,)
+    else:
+        shapes["u"] = (nu, N)
+    return shapes
+
+
+def _count(rec: dict[str, Any], key: str) -> int:
+    """A record entry that must be a finite integer >= 0 (``iterations``)."""
+    value = rec[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+        raise SolutionFileError(f"inconsistent solution file ({key} {value!r} is not a finite integer >= 0)")
+    if value != int(value):
+        raise SolutionFileError(f"inconsistent solution file ({key} {value!r} is not an integer)")
+    return int(value)
+
+
+def _check_time_grid(t_points: np.ndarray, t_final: float, mesh: MeshLayout, tau: np.ndarray) -> None:
+    """``final_time`` is a finite duration the simulator integrates, and ``t_points`` the mesh's point times for it
+    (strictly increasing, from 0 to ``final_time``)."""
+    from dynamics.simulate import MAX_T_FINAL
+
+    if not (math.isfinite(t_final) and 0.0 < t_final <= MAX_T_FINAL):
+        raise SolutionFileError(
+            f"inconsistent solution file (final_time {t_final!r} is not a duration in (0, {MAX_T_FINAL:g}] s)"
+        )
+    if not np.all(np.diff(t_points) > 0):
+        raise SolutionFileError("inconsistent solution file (t_points are not strictly increasing)")
+    expected = point_times(mesh.array(), tau, t_final)
+    gap = float(np.max(np.abs(t_points - expected)))
+    if gap > 1e-9 * t_final:
+        raise SolutionFileError(
+            f"inconsistent solution file (t_points end at {t_points[-1]:.9g} s, final_time is {t_final:.9g} s; "
+            f"they differ from the mesh's point times by up to {gap:.3g} s)"
+        )
 
 
 def _upgrade_format_1(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -348,6 +481,9 @@ def _upgrade_format_1(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> tu
 
 
 def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray], model: Any = None) -> Solution:
+    for key in ("problem", "params", "options", "mesh", "solver"):
+        if not isinstance(meta[key], dict):
+            raise SolutionFileError(f"inconsistent solution file ({key} is a {type(meta[key]).__name__}, not a record)")
     pd = meta["problem"]
     if model is None:
         model = get_model(pd["model"])
@@ -378,6 +514,10 @@ def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray], model: Any =
         if u[i].min() < lo or u[i].max() > hi:
             raise ValueError(f"input {name} outside [{lo:g}, {hi:g}]")
     rec = meta["solver"]
+    if not isinstance(rec, dict):
+        raise SolutionFileError(f"inconsistent solution file (the solver record is a {type(rec).__name__})")
+    t_final = float(rec["final_time"])
+    _check_time_grid(t_points, t_final, mesh, tau)
     stages = tuple(Stage(**st) for st in rec.get("stages", []))
     return Solution(
         problem=problem,
@@ -386,10 +526,10 @@ def _from_meta(meta: dict[str, Any], arrays: dict[str, np.ndarray], model: Any =
         t_points=t_points,
         x_points=x_points,
         u=u,
-        t_final=float(rec["final_time"]),
+        t_final=t_final,
         status=str(rec["status"]),
         success=bool(rec["success"]),
-        iterations=int(rec["iterations"]),
+        iterations=_count(rec, "iterations"),
         objective=float(rec["objective"]),
         wall_time_s=float(rec["solve_seconds"]),
         build_time_s=float(rec["build_seconds"]),
