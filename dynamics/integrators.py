@@ -100,7 +100,7 @@ class WorkBudget:
         self.evaluations += 1
         if self.evaluations > self.max_evaluations:
             raise WorkBudgetSpent(
-                f"work budget spent: {self.max_evaluations} right-hand-side evaluations (max_evaluations) "
+                f"work budget spent: {self.max_evaluations} right-hand-side evaluations (max_evaluations, --max-evaluations) "
                 f"without reaching the final time, at t = {t:.6g} s"
             )
         if self.evaluations % 1000 == 0 and time.perf_counter() - self.started > self.max_seconds:

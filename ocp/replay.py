@@ -69,6 +69,28 @@ class ReplayReport:
         }
 
 
+CERTIFY_TOLERANCE: dict[str, float] = {"phi": 1e-4, "phi_dot": 1e-3}
+"""How far the replay's final state may miss a terminal condition of the problem and still certify the optimum:
+``φ`` within 1e-4 rad, ``φ̇`` within 1e-3 rad/s (the default optima replay to within 1e-5 rad)."""
+
+
+def certify(report: ReplayReport, terminal: dict[str, float], tolerance: dict[str, float] | None = None) -> list[str]:
+    """The terminal conditions ``terminal`` (a problem's) that the replay's final state misses beyond ``tolerance``
+    (default :data:`CERTIFY_TOLERANCE`; states without a tolerance are not checked), each in words; an empty list
+    certifies the optimum: the exact model under its control does what the optimiser claims."""
+    tol = CERTIFY_TOLERANCE if tolerance is None else tolerance
+    misses = []
+    for name, target in terminal.items():
+        if name in tol and name in report.state_names:
+            reached = float(report.replay_states[report.state_names.index(name), -1])
+            if not abs(reached - target) <= tol[name]:
+                misses.append(
+                    f"{name}(T) = {reached:.4g} misses the target {target:g} by {reached - target:.2g} "
+                    f"(tolerance {tol[name]:g})"
+                )
+    return misses
+
+
 DEFAULTS = ("cvodes", 1e-10, 1e-11)
 """``replay``'s integrator, relative tolerance and absolute-tolerance scale."""
 

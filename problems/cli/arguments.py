@@ -61,8 +61,9 @@ def _number(name: str, text: str, option: str, allow_off: bool = False) -> float
 def parse_sets(items: Iterable[str] | None, base: KneeParameters | None = None) -> KneeParameters:
     """``["NAME=VALUE", ...]`` applied to ``base`` (default: the thesis values) and validated together.
 
-    ``rho=inf`` (or ``none``/``off``) switches series modulation off. Unknown names, values that are not numbers
-    and values out of range raise :class:`CliError` with ``KneeParameters``' own message.
+    ``rho=inf`` (or ``none``/``off``) switches series modulation off. Unknown names, a name given twice (rather
+    than the last one winning silently), values that are not numbers and values out of range raise
+    :class:`CliError` with ``KneeParameters``' own message.
     """
     p = base if base is not None else KneeParameters()
     changes: dict[str, float] = {}
@@ -71,6 +72,8 @@ def parse_sets(items: Iterable[str] | None, base: KneeParameters | None = None) 
         name, text = _split(item, "--set", "NAME")
         if name not in known:
             raise CliError(f"--set {name}: unknown parameter {name!r}; known: {', '.join(known)}")
+        if name in changes:
+            raise CliError(f"--set {name}: given twice; give one NAME=VALUE per parameter")
         changes[name] = _number(name, text, "--set", allow_off=name == "rho")
     if not changes:
         return p
@@ -82,7 +85,7 @@ def parse_sets(items: Iterable[str] | None, base: KneeParameters | None = None) 
 
 
 def parse_initial(model: KneeModel, items: Iterable[str] | None) -> dict[str, float]:
-    """``["STATE=VALUE", ...]`` as a dict of state values; the state must exist in ``model``."""
+    """``["STATE=VALUE", ...]`` as a dict of state values; the state must exist in ``model``, each once."""
     values: dict[str, float] = {}
     for item in items or ():
         name, text = _split(item, "--initial", "STATE")
@@ -91,8 +94,23 @@ def parse_initial(model: KneeModel, items: Iterable[str] | None) -> dict[str, fl
                 f"--initial {name}: the {model.name} model has no state {name!r}; "
                 f"states: {', '.join(model.state_names)}"
             )
+        if name in values:
+            raise CliError(f"--initial {name}: given twice; give one STATE=VALUE per state")
         values[name] = _number(name, text, "--initial")
     return values
+
+
+def initial_warning(model: KneeModel, values: Mapping[str, float], start: str) -> str | None:
+    """What ``--initial`` leaves as it was: the other states keep ``start``'s values and are not derived from the
+    ones given (a knee angle without its matching fibre length starts out of equilibrium, a transient follows);
+    ``None`` when every state is given or none."""
+    if not values or set(values) == set(model.state_names):
+        return None
+    kept = [s for s in model.state_names if s not in values]
+    return (
+        f"--initial sets {', '.join(values)} only; {', '.join(kept)} keep the values of {start} (not derived from "
+        "the states given, so the start may be out of equilibrium)"
+    )
 
 
 def apply_initial(model: KneeModel, x0: np.ndarray, values: Mapping[str, float]) -> np.ndarray:

@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from typing import Any
 
 import numpy as np
 
 from dynamics import Burst, Control, KneeModel, KneeParameters, Passive, Trajectory, get_model, simulate
+from dynamics.simulate import MAX_EVALUATIONS, MAX_T_FINAL
 
 from ..files import write_columns, write_json
 from ..plots.trajectories import plot_trajectory
 from ..thesis import ThesisRun, compare, get_run
-from .arguments import MODEL_METAVAR, apply_initial, parse_initial, parse_model, parse_sets
+from .arguments import MODEL_METAVAR, apply_initial, initial_warning, parse_initial, parse_model, parse_sets
 from .errors import CliError
 from .solve_options import ANTAGONIST_HELP
 
@@ -51,7 +53,20 @@ def register(subparsers: Any) -> None:
     how = sp.add_mutually_exclusive_group()
     how.add_argument("--burst", nargs=2, type=float, metavar=("T1", "T2"), help="n = 1 on [T1, T2] s, from rest")
     how.add_argument("--passive", action="store_true", help="no neural input, from full extension")
-    sp.add_argument("--t-final", type=float, metavar="S", help=f"duration [s] (default {DEFAULT_T_FINAL:g})")
+    sp.add_argument(
+        "--t-final",
+        type=float,
+        metavar="S",
+        help=f"duration [s], at most {MAX_T_FINAL:g} (default {DEFAULT_T_FINAL:g})",
+    )
+    sp.add_argument(
+        "--max-evaluations",
+        type=int,
+        default=MAX_EVALUATIONS,
+        metavar="N",
+        help="work budget: right-hand-side evaluations of the scipy integrators (also cvodes' fallback) before the "
+        f"simulation gives up with exit status 1 (default {MAX_EVALUATIONS})",
+    )
     sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
     sp.add_argument("--initial", action="append", default=[], metavar="STATE=VALUE", help="initial state override")
     sp.add_argument(
@@ -125,9 +140,19 @@ def _with_antagonist(args: argparse.Namespace, control: Control) -> Any:
 def _t_final(args: argparse.Namespace, run: ThesisRun | None) -> float:
     if args.t_final is None:
         return run.duration if run is not None else DEFAULT_T_FINAL
-    if not (math.isfinite(args.t_final) and args.t_final > 0.0):
-        raise CliError(f"--t-final must be a finite duration > 0 s, got {args.t_final:g}")
+    if not (math.isfinite(args.t_final) and 0.0 < args.t_final <= MAX_T_FINAL):
+        raise CliError(f"--t-final must be a finite duration in (0, {MAX_T_FINAL:g}] s, got {args.t_final:g}")
     return float(args.t_final)
+
+
+def _check_bursts(args: argparse.Namespace, t_final: float) -> None:
+    """A burst that starts at or after the end of the simulation would never act: refused, naming the option."""
+    for option, burst in (("--burst", args.burst), ("--antagonist-burst", args.antagonist_burst)):
+        if burst is not None and burst[0] >= t_final:
+            raise CliError(
+                f"{option}: T1 = {burst[0]:g} s is not before the end of the simulation ({t_final:g} s, --t-final); "
+                "the burst would never act"
+            )
 
 
 def _print_summary(traj: Trajectory, summary: dict[str, Any], how: str, method: str) -> None:
@@ -167,14 +192,21 @@ def run_simulate(args: argparse.Namespace) -> int:
         raise CliError(f"--set: {exc}") from None
     control, x0, how = _input_and_state(args, model, run, p)
     t_final = _t_final(args, run)
-    x0 = apply_initial(model, x0, parse_initial(model, args.initial))
+    _check_bursts(args, t_final)
+    if args.max_evaluations < 1:
+        raise CliError(f"--max-evaluations must be >= 1, got {args.max_evaluations}")
+    initial = parse_initial(model, args.initial)
+    warning = initial_warning(model, initial, how.partition(" from ")[2] or how)
+    if warning:
+        print(f"kneeocp: warning: {warning}", file=sys.stderr)
+    x0 = apply_initial(model, x0, initial)
     if args.method is not None:
         method = args.method
     elif run is not None:
         method = run.integrator
     else:
         method = DEFAULT_METHOD
-    traj = simulate(model, p, control, t_final, x0, method=method)
+    traj = simulate(model, p, control, t_final, x0, method=method, max_evaluations=args.max_evaluations)
     summary = traj.summary()
     if run is not None:
         print(run.describe())

@@ -8,6 +8,7 @@ from typing import Any
 
 from ocp import Solution, SolveFailed, Stage, replay
 from ocp.multistart import MultiStartResult
+from ocp.replay import certify
 
 from ..files import write_json
 from ..plots.solutions import plot_solution
@@ -15,9 +16,16 @@ from ..summary import solution_summary
 
 
 def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] | None = None) -> int:
-    """Replay ``solution``, print its summary, and write ``--save``, ``--json`` and ``--plot`` when asked."""
+    """Replay ``solution``, print its summary, and write ``--save``, ``--json`` and ``--plot`` when asked.
+
+    An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
+    *uncertified*: a line ``kneeocp: uncertified: ...`` on stderr, ``certified: false`` and the misses in the JSON,
+    exit status 1; the files asked for are still written, for inspection (docs/cli.md#exit-status)."""
     report = replay(solution)
     summary = solution_summary(solution, report)
+    misses = certify(report, solution.problem.terminal)
+    summary["certified"] = not misses
+    summary["certification"] = "; ".join(misses) if misses else "the replay meets the terminal conditions"
     if extra:
         summary.update(extra)
     rs = summary["replay"]
@@ -53,6 +61,11 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
     if args.plot:
         plot_solution(solution, report, args.plot)
         print(f"  plot {args.plot}")
+    if misses:
+        print(
+            f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}", file=sys.stderr
+        )
+        return 1
     return 0
 
 

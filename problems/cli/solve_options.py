@@ -15,6 +15,7 @@ from collections.abc import Iterable
 from dynamics import ANTAGONIST_SUFFIX, get_model
 from ocp import SCHEMES, AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, UniformMesh, scheme_from_name
 from ocp.mesh import MeshKind
+from ocp.options import MAX_INTERVALS
 
 from ..max_force import VARIANTS
 from ..registry import PROBLEMS
@@ -37,6 +38,16 @@ def positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
     if value < 2:
         raise argparse.ArgumentTypeError(f"must be >= 2, got {value}")
+    return value
+
+
+def nodes_int(text: str) -> int:
+    """A mesh size ``N`` in ``[2, MAX_INTERVALS]`` (beyond, IPOPT's memory runs out), for ``type=``."""
+    value = positive_int(text)
+    if value > MAX_INTERVALS:
+        raise argparse.ArgumentTypeError(
+            f"must be <= {MAX_INTERVALS} (the memory of larger transcriptions runs out), got {value}"
+        )
     return value
 
 
@@ -81,7 +92,12 @@ def variant_options() -> argparse.ArgumentParser:
 def nodes_option() -> argparse.ArgumentParser:
     """``--nodes``: the mesh intervals ``N`` of one solve."""
     p = _parent()
-    p.add_argument("--nodes", type=positive_int, default=DEFAULT_NODES, help="mesh intervals N")
+    p.add_argument(
+        "--nodes",
+        type=nodes_int,
+        default=DEFAULT_NODES,
+        help=f"mesh intervals N, 2 to {MAX_INTERVALS} (default %(default)s)",
+    )
     return p
 
 
