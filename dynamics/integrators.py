@@ -100,8 +100,8 @@ class WorkBudget:
         self.evaluations += 1
         if self.evaluations > self.max_evaluations:
             raise WorkBudgetSpent(
-                f"work budget spent: {self.max_evaluations} right-hand-side evaluations (max_evaluations, --max-evaluations) "
-                f"without reaching the final time, at t = {t:.6g} s"
+                f"work budget spent: {self.max_evaluations} right-hand-side evaluations "
+                f"(max_evaluations, --max-evaluations) without reaching the final time, at t = {t:.6g} s"
             )
         if self.evaluations % 1000 == 0 and time.perf_counter() - self.started > self.max_seconds:
             raise WorkBudgetSpent(

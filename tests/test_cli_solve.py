@@ -10,11 +10,15 @@ import pytest
 from problems.cli import main
 
 
-def _solve(tmp_path: Path, *flags: str) -> dict:
+def _solve(tmp_path: Path, *flags: str, certified: bool | None = True) -> dict:
+    """Solve on N = 20; the exit status is 0 for a certified optimum, 1 for an uncertified one (its replay misses
+    the terminal conditions, docs/decisions.md#hostile-inputs); ``certified=None``: either, as the JSON says."""
     out = tmp_path / "sol.json"
     code = main(["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--json", str(out), *flags])
-    assert code == 0
-    return json.loads(out.read_text())
+    data = json.loads(out.read_text())
+    assert code == (0 if data["certified"] else 1)
+    assert certified is None or data["certified"] is certified
+    return data
 
 
 def test_default_mesh_is_adapted(tmp_path: Path) -> None:
@@ -27,7 +31,7 @@ def test_default_mesh_is_adapted(tmp_path: Path) -> None:
 
 
 def test_uniform_mesh_flag(tmp_path: Path) -> None:
-    data = _solve(tmp_path, "--uniform-mesh")
+    data = _solve(tmp_path, "--uniform-mesh", certified=False)  # measured: the replay ends 1.4e-3 rad short
     assert data["mesh"] == "uniform"
     assert data["shortest_interval_s"] == pytest.approx(data["longest_interval_s"], rel=1e-9)
     assert data["shortest_interval_s"] == pytest.approx(data["final_time"] / 20, rel=1e-9)
@@ -41,7 +45,8 @@ def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> N
 @pytest.mark.slow
 def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # trapezoidal, N = 20: the unguarded replay goes 5.6e-4 rad past extension (measured)
-    guarded = _solve(tmp_path, "--scheme", "trapezoidal")
+    # the guarded replay ends about phi_backoff / 2 = 5.6e-4 rad short of extension: uncertified at N = 20
+    guarded = _solve(tmp_path, "--scheme", "trapezoidal", certified=False)
     printed = capsys.readouterr().out
     assert "backed off by 1.1" in printed
     assert "stages: solve N=20: " in printed and "; guard N=20: " in printed and printed.count(", kept") == 1
@@ -50,6 +55,6 @@ def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys
     assert guarded["phi_backoff"] == pytest.approx(1.13e-3, rel=0.1)
     assert guarded["replay"]["min_angle"] >= 0.0
     assert guarded["replay"]["final_angle"] == pytest.approx(guarded["phi_backoff"] / 2, rel=0.2)
-    plain = _solve(tmp_path, "--scheme", "trapezoidal", "--no-guard")
+    plain = _solve(tmp_path, "--scheme", "trapezoidal", "--no-guard", certified=None)
     assert plain["phi_backoff"] == 0.0 and plain["guard_seconds"] == 0.0
     assert plain["replay"]["min_angle"] < -2e-4

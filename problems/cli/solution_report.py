@@ -20,7 +20,7 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
 
     An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
     *uncertified*: a line ``kneeocp: uncertified: ...`` on stderr, ``certified: false`` and the misses in the JSON,
-    exit status 1; the files asked for are still written, for inspection (docs/cli.md#exit-status)."""
+    exit status 1; the files asked for are still written, for inspection (docs/decisions.md#hostile-inputs)."""
     report = replay(solution)
     summary = solution_summary(solution, report)
     misses = certify(report, solution.problem.terminal)
