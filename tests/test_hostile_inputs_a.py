@@ -489,3 +489,16 @@ def test_item15_workers_exit_when_the_sweep_is_killed(tmp_path):
         except ProcessLookupError:
             pass
         proc.wait(timeout=10)
+
+
+def test_item1_simulate_and_track_outputs_that_collide_are_refused(tmp_path, capsys):
+    # the same check as solve and replay: before any work, one line naming both options, nothing written
+    from problems.cli import main
+
+    same = tmp_path / "x.out"
+    assert main(["simulate", "--model", "minimal", "--json", str(same), "--csv", str(same)]) == 2
+    assert "--json and --csv are the same file" in capsys.readouterr().err and not same.exists()
+    data = tmp_path / "motion.csv"
+    data.write_text("t,phi\n0,1.5707963\n0.01,1.57\n0.02,1.56\n")
+    assert main(["track", "--model", "minimal", "--data", str(data), "--json", str(data), "--quiet"]) == 2
+    assert "is the input --data" in capsys.readouterr().err and data.read_text().startswith("t,phi")

@@ -17,6 +17,7 @@ from ..plots.trajectories import plot_trajectory
 from ..thesis import ThesisRun, compare, get_run
 from .arguments import MODEL_METAVAR, apply_initial, initial_warning, parse_initial, parse_model, parse_sets
 from .errors import CliError
+from .outputs import check_outputs
 from .solve_options import ANTAGONIST_HELP
 
 METHODS = ("cvodes", "LSODA", "BDF", "Radau")
@@ -184,6 +185,7 @@ def _print_comparison(run: ThesisRun, traj: Trajectory) -> None:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """Handler of ``kneeocp simulate``."""
+    check_outputs({"--json": args.json, "--csv": args.csv}, figures={"--plot": args.plot})
     model, run = _model_and_run(args)
     p = parse_sets(args.set, run.params if run is not None else None)
     try:

@@ -29,6 +29,7 @@ from ..track import (
 )
 from .arguments import parse_sets
 from .errors import CliError
+from .outputs import check_outputs
 from .solution_report import failed
 from .solve_options import model_option, positive_int
 
@@ -101,6 +102,11 @@ def _track(args: argparse.Namespace) -> int:
     smoothness = _weight(args.smoothness, "--smoothness")
     if args.max_iter < 1:
         raise CliError(f"--max-iter must be >= 1, got {args.max_iter}")
+    check_outputs(
+        {"--save": args.save, "--json": args.json, "--csv": args.csv, "--sto": args.sto},
+        figures={"--plot": args.plot},
+        inputs={"--data": args.data},
+    )
     motion = read_motion(args.data, args.time_column, args.angle_column, args.degrees, args.flexion_negative)
     params = parse_sets(args.set)
     problem = track_motion(
@@ -149,5 +155,6 @@ def _export(args: argparse.Namespace) -> int:
     except SolutionFileError as exc:
         raise CliError(str(exc)) from None
     out = args.out or str(Path(args.file).with_suffix(f".{args.format}"))
+    check_outputs({"--out": out}, inputs={"export FILE": args.file})
     print(f"wrote {export_solution(solution, out, args.format)}")
     return 0
