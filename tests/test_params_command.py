@@ -48,3 +48,17 @@ def test_a_bare_kneeocp_prints_its_commands(capsys):
     assert main([]) == 2  # a usage error, but one that teaches: every command with its one-line help
     err = capsys.readouterr().err
     assert err.startswith("usage: kneeocp") and all(c in err for c in ("simulate", "solve", "params", "sweep"))
+
+
+def test_a_set_the_model_ignores_is_warned_and_recorded(tmp_path, capsys):
+    # issue 15 item 4: --set Bm=0 on the reduced model (no parallel damping) used to give the default result silently
+    out = tmp_path / "r.json"
+    assert main(["solve", "min-time", "--model", "reduced", "--set", "Bm=0", "--nodes", "30", "--quiet",
+                 "--json", str(out)]) in (0, 1)  # fmt: skip
+    err = capsys.readouterr().err
+    assert "warning: --set Bm has no effect on the reduced model" in err
+    import json
+
+    assert json.loads(out.read_text())["ignored_parameters"] == ["Bm"]
+    assert main(["simulate", "--model", "minimal", "--set", "Mm=100", "--t-final", "0.1"]) == 0
+    assert "--set Mm has no effect on the minimal model" in capsys.readouterr().err

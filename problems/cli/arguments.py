@@ -7,6 +7,7 @@ field that is wrong; :func:`problems.cli.main` prints it as ``kneeocp: error: ..
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterable, Mapping
 
 import numpy as np
@@ -119,3 +120,22 @@ def apply_initial(model: KneeModel, x0: np.ndarray, values: Mapping[str, float])
     for name, value in values.items():
         x[model.index(name)] = value
     return x
+
+
+def ignored_sets(items: Iterable[str] | None, model_names: Iterable[str]) -> list[str]:
+    """The ``--set`` names that none of ``model_names`` uses (:func:`dynamics.base.parameter_roles`), each warned
+    about on stderr in one line; a sweep of such a parameter would only draw a flat line."""
+    from dynamics.base import parameter_roles
+
+    names = [_split(item, "--set", "NAME")[0] for item in items or ()]
+    models = [get_model(m) for m in model_names]
+    known = set(KneeParameters.names())  # unknown names are refused elsewhere, with their own message
+    ignored = [n for n in names if n in known and all(parameter_roles(m)[n] == "unused" for m in models)]
+    for name in ignored:
+        which = ", ".join(m.name for m in models)
+        print(
+            f"kneeocp: warning: --set {name} has no effect on the {which} model{'s' if len(models) > 1 else ''} "
+            f"(kneeocp params --model M lists what each model uses)",
+            file=sys.stderr,
+        )
+    return ignored

@@ -15,7 +15,15 @@ from dynamics.simulate import MAX_EVALUATIONS, MAX_T_FINAL
 from ..files import write_columns, write_json
 from ..plots.trajectories import plot_trajectory
 from ..thesis import ThesisRun, compare, get_run
-from .arguments import MODEL_METAVAR, apply_initial, initial_warning, parse_initial, parse_model, parse_sets
+from .arguments import (
+    MODEL_METAVAR,
+    apply_initial,
+    ignored_sets,
+    initial_warning,
+    parse_initial,
+    parse_model,
+    parse_sets,
+)
 from .errors import CliError
 from .outputs import check_outputs
 from .solve_options import ANTAGONIST_HELP
@@ -188,6 +196,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     check_outputs({"--json": args.json, "--csv": args.csv}, figures={"--plot": args.plot})
     model, run = _model_and_run(args)
     p = parse_sets(args.set, run.params if run is not None else None)
+    ignored = ignored_sets(args.set, [model.name])
     try:
         model.check_parameters(p)
     except ValueError as exc:
@@ -209,7 +218,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         method = DEFAULT_METHOD
     traj = simulate(model, p, control, t_final, x0, method=method, max_evaluations=args.max_evaluations)
-    summary = traj.summary()
+    summary = {**traj.summary(), "ignored_parameters": ignored}
     if run is not None:
         print(run.describe())
     _print_summary(traj, summary, how, method)

@@ -10,7 +10,7 @@ from ocp.multistart import solve_multistart
 
 from ..registry import PROBLEMS, ProblemEntry, guesses
 from ..settings import BoundError
-from .arguments import parse_sets
+from .arguments import ignored_sets, parse_sets
 from .errors import CliError
 from .outputs import check_outputs
 from .solution_report import failed, finish, report_multistart
@@ -76,21 +76,23 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     check_outputs({"--save": args.save, "--json": args.json}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))
+    ignored = {"ignored_parameters": getattr(args, "ignored_parameters", [])}
     try:
         if starts == 1 and not entry.always_multistart:
-            return finish(args, solve(problem, options))
+            return finish(args, solve(problem, options), ignored)
         tries = guesses(entry, variant, starts, args.seed, problem)
         result = solve_multistart(problem, options, tries)
     except SolveFailed as exc:
         return failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    return finish(args, result.best, {"multistart": report_multistart(result)})
+    return finish(args, result.best, {"multistart": report_multistart(result), **ignored})
 
 
 def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:
     """The registered problem ``name`` with ``--set``, ``--target-angle``, ``--bound`` and ``--effort``."""
     params = parse_sets(args.set)
+    args.ignored_parameters = ignored_sets(args.set, [args.model])
     settings = problem_settings(args, name, [args.model])
     try:
         return PROBLEMS[name].build(args.model, params, variant, t_final, settings)

@@ -22,7 +22,7 @@ from ..studies.spec import StudySpec
 from ..studies.sweep import CONFIG, JOURNAL, point_errors, run_sweep
 from ..studies.sweep_workers import SCHEDULER_TIMEOUT, SweepError
 from ..summary import REPLAY_COLUMNS
-from .arguments import MODEL_CHOICES, parse_sets
+from .arguments import MODEL_CHOICES, ignored_sets, parse_sets
 from .errors import CliError, CliFailure
 from .outputs import check_outputs
 from .solve_options import (
@@ -160,6 +160,8 @@ def _spec(args: argparse.Namespace, models: list[str]) -> StudySpec:
     The problem is built once on each of ``models`` here, so a bound or target it cannot take is a usage error
     before any solve (a sweep would otherwise record it as a failed point)."""
     params = parse_sets(args.set)
+    vary_names = [f"{v.partition('=')[0].strip()}=0" for v in getattr(args, "vary", None) or []]
+    ignored_sets([*args.set, *vary_names], models)  # warned: a sweep of such a parameter draws a flat line
     check_t_final(args)
     check_starts(args)
     settings = problem_settings(args, args.problem, models)
