@@ -196,11 +196,11 @@ def run_simulate(args: argparse.Namespace) -> int:
     check_outputs({"--json": args.json, "--csv": args.csv}, figures={"--plot": args.plot})
     model, run = _model_and_run(args)
     p = parse_sets(args.set, run.params if run is not None else None)
-    ignored = ignored_sets(args.set, [model.name])
     try:
         model.check_parameters(p)
     except ValueError as exc:
         raise CliError(f"--set: {exc}") from None
+    ignored = ignored_sets(args.set, [model.name])
     control, x0, how = _input_and_state(args, model, run, p)
     t_final = _t_final(args, run)
     _check_bursts(args, t_final)
@@ -218,7 +218,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         method = DEFAULT_METHOD
     traj = simulate(model, p, control, t_final, x0, method=method, max_evaluations=args.max_evaluations)
-    summary = {**traj.summary(), "ignored_parameters": ignored}
+    summary = {**traj.summary(), **({"ignored_parameters": ignored} if ignored else {})}
     if run is not None:
         print(run.describe())
     _print_summary(traj, summary, how, method)

@@ -76,7 +76,8 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     check_outputs({"--save": args.save, "--json": args.json}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))
-    ignored = {"ignored_parameters": getattr(args, "ignored_parameters", [])}
+    names = getattr(args, "ignored_parameters", [])
+    ignored = {"ignored_parameters": names} if names else {}
     try:
         if starts == 1 and not entry.always_multistart:
             return finish(args, solve(problem, options), ignored)
@@ -92,10 +93,11 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
 def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:
     """The registered problem ``name`` with ``--set``, ``--target-angle``, ``--bound`` and ``--effort``."""
     params = parse_sets(args.set)
-    args.ignored_parameters = ignored_sets(args.set, [args.model])
     settings = problem_settings(args, name, [args.model])
     try:
-        return PROBLEMS[name].build(args.model, params, variant, t_final, settings)
+        problem = PROBLEMS[name].build(args.model, params, variant, t_final, settings)
+        args.ignored_parameters = ignored_sets(args.set, [args.model])
+        return problem
     except BoundError as exc:
         raise CliError(f"--{exc}") from None
     except (ValueError, KeyError) as exc:
