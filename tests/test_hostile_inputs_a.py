@@ -103,22 +103,20 @@ def test_item1_replay_output_equal_to_its_input_is_refused(solution_file, tmp_pa
 )
 def test_item1_solve_outputs_that_collide_are_refused_before_the_solve(outputs, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    started = time.perf_counter()
     assert main(["solve", "min-time", "--model", "minimal", "--quiet", *outputs]) == 2
-    err = capsys.readouterr().err
-    assert "same file" in err and outputs[0] in err and outputs[2] in err
-    assert time.perf_counter() - started < 5, "refused before solving"
+    printed = capsys.readouterr()
+    assert "same file" in printed.err and outputs[0] in printed.err and outputs[2] in printed.err
+    assert printed.out == "", "refused before solving (a solve prints its record)"
     assert list(tmp_path.iterdir()) == []
 
 
 def test_item21_output_that_is_a_folder_names_the_users_path_before_the_solve(tmp_path, capsys):
     folder = tmp_path / "adir"
     folder.mkdir()
-    started = time.perf_counter()
     assert main(["solve", "min-time", "--model", "minimal", "--quiet", "--json", str(folder)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == f"kneeocp: error: --json {folder}: is a folder, not a file"
-    assert time.perf_counter() - started < 5 and list(folder.iterdir()) == []
+    printed = capsys.readouterr()
+    assert printed.err.strip() == f"kneeocp: error: --json {folder}: is a folder, not a file"
+    assert printed.out == "" and list(folder.iterdir()) == []  # refused before the solve
 
 
 def test_item21_output_in_a_folder_that_cannot_be_written_is_refused(tmp_path, capsys):
@@ -330,11 +328,10 @@ def test_item8_exit_codes_are_documented_in_the_sweep_help(capsys):
 
 @pytest.mark.slow
 def test_item12_huge_vary_count_is_refused_at_once(tmp_path):
-    started = time.perf_counter()
     res = _kneeocp([*SWEEP, "--vary", "Bm=0:500:100000000", "--out", str(tmp_path / "s")], 60, tmp_path)
-    assert res.returncode == 2, res.stderr
+    assert res.returncode == 2, res.stderr  # _kneeocp's own timeout would have raised if it hung
     assert "--vary Bm: COUNT 100000000 is more than 10000 points" in res.stderr
-    assert time.perf_counter() - started < 60 and not (tmp_path / "s").exists()
+    assert not (tmp_path / "s").exists()
 
 
 def test_item12_grid_product_is_bounded_and_max_points_allows_more(tmp_path, capsys):
@@ -395,11 +392,10 @@ def _closed_port() -> int:
 def test_item11_scheduler_that_never_answers_times_out_and_says_so(listener, tmp_path):
     address = f"127.0.0.1:{listener.port}"
     args = [*SWEEP, "--vary", "Bm=0:0:1", "--out", str(tmp_path / "s"), "--scheduler", address]
-    started = time.perf_counter()
-    res = _kneeocp([*args, "--scheduler-timeout", "1"], 60, tmp_path)
+    res = _kneeocp([*args, "--scheduler-timeout", "1"], 60, tmp_path)  # raises if it hangs past 60 s
     assert res.returncode == 1, res.stderr
     assert f"--scheduler {address}: accepted the connection but sent nothing within 1 s" in res.stderr
-    assert "not a Dask scheduler" in res.stderr and time.perf_counter() - started < 60
+    assert "not a Dask scheduler" in res.stderr
     assert not (tmp_path / "s").exists(), "nothing written"
 
 

@@ -219,10 +219,10 @@ def test_item13_loading_reads_only_known_members_of_the_declared_size(saved, tmp
         [sys.executable, "-c", _BOMB, str(saved)], capture_output=True, text=True, timeout=60, cwd=ROOT, check=True
     )
     message, stats = run.stdout.strip().splitlines()
-    seconds, maxrss_kb = stats.split()
+    _, maxrss_kb = stats.split()
     assert message.startswith(f"{saved}: ")
     assert ("unknown member" in message) if member == "junk.npy" else ("x_points" in message)
-    assert float(seconds) < 5 and int(maxrss_kb) < 600_000, "nothing of the gigabyte was decompressed"
+    assert int(maxrss_kb) < 600_000, "nothing of the gigabyte was decompressed (peak memory, not wall time)"
 
 
 # --- item 14: sparse defect matrices, a bound on --nodes ---------------------------------------------------------
