@@ -14,7 +14,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from dynamics import Burst, KneeParameters, PiecewiseConstant
+from dynamics import Burst, Control, KneeParameters, PiecewiseConstant
 from ocp import OcpProblem
 
 from .max_force import VARIANTS, guess_controls, max_tendon_force
@@ -130,7 +130,7 @@ def guesses(entry: ProblemEntry, variant: str, starts: int, seed: int, problem: 
     guess, and random piecewise-constant inputs drawn with ``seed``."""
     if starts < 1:
         raise ValueError(f"starts must be >= 1, got {starts}")
-    first = entry.first_guesses(variant)
+    first = [_on_first_input(g, problem) for g in entry.first_guesses(variant)]
     if starts <= len(first):
         return first[:starts]
     rng = np.random.default_rng(seed)
@@ -144,4 +144,14 @@ def guesses(entry: ProblemEntry, variant: str, starts: int, seed: int, problem: 
         else:
             t = np.linspace(0.0, problem.time_guess(), 11)
             extra.append(PiecewiseConstant(t, rng.uniform(0.0, 1.0, 10)))
-    return first + extra
+    return first + [_on_first_input(g, problem) for g in extra]
+
+
+def _on_first_input(guess: Any, problem: OcpProblem) -> Any:
+    """A single :class:`~dynamics.Control` guess drives the model's first input (the quadriceps' ``n``); with a
+    second input (the antagonist) it becomes ``{"n": control}``, the hamstrings silent in the guess, since a
+    two-input model refuses a bare control. One-input models get the guess unchanged."""
+    names = problem.model.input_names
+    if isinstance(guess, Control) and len(names) > 1:
+        return {names[0]: guess}
+    return guess
