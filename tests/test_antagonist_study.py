@@ -30,3 +30,51 @@ def test_one_input_guesses_are_unchanged():
     entry = get_problem("max-force")
     problem = entry.build("minimal", KneeParameters(), "peak", None, ProblemSettings())
     assert [repr(g) for g in guesses(entry, "peak", 4, 0, problem)] == [repr(g) for g in guess_controls("peak")]
+
+
+@pytest.fixture(scope="module")
+def complete_pair() -> tuple:
+    """The complete model's min-time optima to ``φ(T) = 0.05`` rad with the antagonist free and silent
+    (``n_h`` bounded to 0), N = 60, defaults otherwise (the model cannot reach full extension with the passive
+    hamstrings: docs/antagonist.md)."""
+    from ocp import CollocationOptions, IpoptSettings, solve
+
+    entry = get_problem("min-time")
+    options = CollocationOptions(n_intervals=COMPLETE_NODES, ipopt=IpoptSettings(print_level=0))
+    free_settings = ProblemSettings(target_angle=0.05)
+    silent_settings = ProblemSettings(target_angle=0.05, bounds={"n_h": (0.0, 0.0)})
+    build = entry.build
+    free = solve(build("complete+hamstrings", KneeParameters(), "", None, free_settings), options)
+    silent = solve(build("complete+hamstrings", KneeParameters(), "", None, silent_settings), options)
+    return free, silent
+
+
+COMPLETE_NODES = 60
+"""Mesh intervals of the complete model's pair (N = 100 in docs/antagonist.md: 0.259058 against 0.262679 s)."""
+
+COMPLETE_FREE_T = 0.259341
+"""[s] Free antagonist, N = 60 (measured 2026-12-16, 468 iterations; the hamstrings fire at full excitation)."""
+
+COMPLETE_SILENT_T = 0.262701
+"""[s] Silent antagonist, N = 60 (measured 2026-12-16, 69 iterations)."""
+
+
+@pytest.mark.slow
+def test_the_complete_models_free_antagonist_is_no_slower_than_the_silent_one(complete_pair):
+    # the free optimum contains the silent one (1.3 % faster at N = 60)
+    free, silent = complete_pair
+    assert free.success and silent.success
+    assert free.t_final <= silent.t_final * (1 + 1e-6)
+    assert free.t_final == pytest.approx(COMPLETE_FREE_T, abs=5e-4)
+    assert silent.t_final == pytest.approx(COMPLETE_SILENT_T, abs=5e-4)
+    assert float(free.inputs["n_h"].max()) > 0.5  # the hamstrings fire: a brake, not a passive spring
+
+
+@pytest.mark.slow
+def test_the_complete_models_replays_land_on_the_optimisers_angle(complete_pair):
+    from ocp import replay
+
+    for sol in complete_pair:
+        rep = replay(sol)
+        assert abs(rep.final_state_error["phi"]) < 1e-4
+        assert rep.min_phi >= 0.0
