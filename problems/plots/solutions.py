@@ -65,19 +65,25 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
 
 
 def plot_comparison(solutions: Sequence[tuple[str, Solution]], path: str | Path) -> Path:
-    """Several optimal trajectories overlaid: φ, n, Ft over time and the phase portrait φ̇ vs φ."""
+    """Several optimal trajectories overlaid: φ, n (and the antagonist's n_h, dashed), Ft over time and the phase
+    portrait φ̇ vs φ."""
     fig = Figure(figsize=(11, 8))
     axes = fig.subplots(2, 2)
     for label, sol in solutions:
         t = sol.dense_times()
         axes[0, 0].plot(t, sol.output("phi", t), label=label)
         n = sol.inputs["n"]
-        axes[0, 1].step(sol.t, np.append(n, n[-1]), where="post", label=label)
+        (line,) = axes[0, 1].step(sol.t, np.append(n, n[-1]), where="post", label=label)
+        if "n_h" in sol.inputs:  # the antagonist's input, dashed in the model's colour
+            n_h = sol.inputs["n_h"]
+            axes[0, 1].step(sol.t, np.append(n_h, n_h[-1]), "--", where="post", color=line.get_color())
         axes[1, 0].plot(t, sol.output("Ft", t), label=label)
         axes[1, 1].plot(sol.output("phi", t), sol.output("phi_dot", t), label=label)
+    two_inputs = any("n_h" in sol.inputs for _, sol in solutions)
+    input_label = "n (solid), n_h (dashed) [-]" if two_inputs else "n [-]"
     for ax, (xl, yl) in zip(
         axes.ravel(),
-        (("t [s]", "φ [rad]"), ("t [s]", "n [-]"), ("t [s]", "Ft [N]"), ("φ [rad]", "φ̇ [rad/s]")),
+        (("t [s]", "φ [rad]"), ("t [s]", input_label), ("t [s]", "Ft [N]"), ("φ [rad]", "φ̇ [rad/s]")),
         strict=True,
     ):
         ax.set_xlabel(xl)
