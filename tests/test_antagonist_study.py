@@ -53,10 +53,10 @@ COMPLETE_NODES = 60
 """Mesh intervals of the complete model's pair (N = 100 in docs/antagonist.md: 0.259058 against 0.262679 s)."""
 
 COMPLETE_FREE_T = 0.259341
-"""[s] Free antagonist, N = 60 (measured 2026-12-16, 468 iterations; the hamstrings fire at full excitation)."""
+"""[s] Free antagonist, N = 60 (docs/decisions.md#the-antagonist-study)."""
 
 COMPLETE_SILENT_T = 0.262701
-"""[s] Silent antagonist, N = 60 (measured 2026-12-16, 69 iterations)."""
+"""[s] Silent antagonist, N = 60 (docs/decisions.md#the-antagonist-study)."""
 
 
 @pytest.mark.slow
