@@ -21,13 +21,18 @@ def register(subparsers: Any) -> None:
     rp.set_defaults(handler=_replay)
 
 
-def _replay(args: argparse.Namespace) -> int:
-    check_outputs({"--json": args.json}, figures={"--plot": args.plot}, inputs={"replay FILE": args.file})
+def load_solution(path: str) -> Solution:
+    """A solution file, or a one-line :class:`CliError` naming it (missing, or not a kneeocp solution)."""
     try:
-        solution = Solution.load(args.file)
+        return Solution.load(path)
     except FileNotFoundError:
-        raise CliError(f"no such file: {args.file}") from None
+        raise CliError(f"no such file: {path}") from None
     except SolutionFileError as exc:
         raise CliError(str(exc)) from None
+
+
+def _replay(args: argparse.Namespace) -> int:
+    check_outputs({"--json": args.json}, figures={"--plot": args.plot}, inputs={"replay FILE": args.file})
+    solution = load_solution(args.file)
     args.save = None
     return finish(args, solution)

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ocp import IpoptSettings, Solution, SolutionFileError, SolveFailed, replay, solve
+from ocp import IpoptSettings, Solution, SolveFailed, replay, solve
 
 from ..export import FORMATS, export_solution, solution_columns
 from ..files import write_columns, write_json
@@ -30,6 +30,7 @@ from ..track import (
 from .arguments import parse_sets
 from .errors import CliError
 from .outputs import check_outputs
+from .replay import load_solution
 from .solution_report import failed
 from .solve_options import model_option, positive_int
 
@@ -148,12 +149,7 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    try:
-        solution = Solution.load(args.file)
-    except FileNotFoundError:
-        raise CliError(f"no such file: {args.file}") from None
-    except SolutionFileError as exc:
-        raise CliError(str(exc)) from None
+    solution = load_solution(args.file)
     out = args.out or str(Path(args.file).with_suffix(f".{args.format}"))
     check_outputs({"--out": out}, inputs={"export FILE": args.file})
     print(f"wrote {export_solution(solution, out, args.format)}")

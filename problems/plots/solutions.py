@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ocp.replay import ReplayReport
@@ -13,6 +14,19 @@ from ocp.solution import Solution
 
 from .save import save_figure
 from .style import GRID_ALPHA
+
+
+def draw_inputs(ax: Axes, solution: Solution, t: np.ndarray, what: str, lw: float) -> None:
+    """Every input as the steps the transcription assumed, and the activations over ``t``, on one [0, 1] axis."""
+    for name, values in solution.inputs.items():
+        ax.step(solution.t, np.append(values, values[-1]), where="post", lw=lw, label=f"{name} ({what})")
+    for name in ("a", "a_h"):
+        if name in solution.model.state_names:
+            ax.plot(t, solution.output(name, t), lw=1.5, label=f"{name} (activation)")
+    ax.set_ylabel("n, a [-]")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=GRID_ALPHA)
 
 
 def plot_solution(solution: Solution, report: ReplayReport | None, path: str | Path) -> Path:
@@ -43,16 +57,7 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
         axes[3].plot(t, solution.output("Ft_h", t), ":", lw=2, label="Ft_h, hamstrings (optimum)")
         axes[3].set_ylabel("Ft, Ft_h [N]")
         axes[3].legend(fontsize=8)
-    ax = axes[2]
-    for name, values in solution.inputs.items():
-        ax.step(solution.t, np.append(values, values[-1]), where="post", lw=2, label=f"{name} (neural input)")
-    for name in ("a", "a_h"):
-        if name in solution.model.state_names:
-            ax.plot(t, solution.output(name, t), lw=1.5, label=f"{name} (activation)")
-    ax.set_ylabel("n, a [-]")
-    ax.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=GRID_ALPHA)
+    draw_inputs(axes[2], solution, t, "neural input", lw=2)
     ax = axes[4]
     if report is not None:
         ax.semilogy(report.t, np.abs(report.replay_states[0] - report.optimum_states[0]) + 1e-16, lw=1.2)

@@ -12,6 +12,7 @@ from ocp.replay import ReplayReport
 from ocp.solution import Solution
 
 from .save import save_figure
+from .solutions import draw_inputs
 from .style import GRID_ALPHA
 
 
@@ -37,16 +38,7 @@ def plot_tracking(
     ax.set_ylabel("φ [rad]")
     ax.legend(fontsize=8)
     ax.grid(alpha=GRID_ALPHA)
-    ax = axes[1]
-    for name, values in solution.inputs.items():
-        ax.step(solution.t, np.append(values, values[-1]), where="post", lw=1.5, label=f"{name} (estimated)")
-    for name in ("a", "a_h"):
-        if name in solution.model.state_names:
-            ax.plot(t, solution.output(name, t), lw=1.5, label=f"{name} (activation)")
-    ax.set_ylabel("n, a [-]")
-    ax.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=GRID_ALPHA)
+    draw_inputs(axes[1], solution, t, "estimated", lw=1.5)
     ax = axes[2]
     ax.plot(t_data, solution.output("phi", t_data) - phi_data, ".", ms=3, label="fit − data")
     if rep is not None:
