@@ -62,3 +62,17 @@ def test_a_set_the_model_ignores_is_warned_and_recorded(tmp_path, capsys):
     assert json.loads(out.read_text())["ignored_parameters"] == ["Bm"]
     assert main(["simulate", "--model", "minimal", "--set", "Mm=100", "--t-final", "0.1"]) == 0
     assert "--set Mm has no effect on the minimal model" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, shown",
+    [
+        (["solve", "min-time", "--help"], ["(default: lgr)", "(default: limited-memory)", "(default: 3000)"]),
+        (["sweep", "--help"], ["local worker processes (default: 2)", "(default: out/sweep)"]),
+        (["compare", "--help"], ["(default: out/compare)"]),
+    ],
+)
+def test_help_shows_every_default(argv, shown, capsys):
+    assert main(argv) == 0
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    assert all(s in out for s in shown), [s for s in shown if s not in out]

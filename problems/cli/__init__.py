@@ -19,6 +19,7 @@ from dynamics import SimulationFailed
 
 from . import params, replay, reproduce, simulate, solve, studies, track
 from .errors import CliError, CliFailure
+from .formatting import DefaultsFormatter
 from .solve_options import with_antagonist
 
 PROG = "kneeocp"
@@ -36,7 +37,12 @@ track and export, params."""
 
 
 class _Parser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one-line :class:`CliError` instead of usage text and ``exit(2)``."""
+    """An ``ArgumentParser`` whose errors are one-line :class:`CliError` instead of usage text and ``exit(2)``, and
+    whose help shows the defaults (:class:`~problems.cli.formatting.DefaultsFormatter`); so are its subparsers."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", DefaultsFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         where = self.prog.removeprefix(PROG).strip()

@@ -29,7 +29,6 @@ def register(subparsers: Any) -> None:
         help="list every parameter: value, unit, meaning, source, and whether a model uses it",
         description="List every model parameter (the names --set takes) with its value, unit, meaning and thesis "
         "source; with --model, whether that model's equations use it.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     pp.add_argument("--model", choices=MODEL_CHOICES, default=None, help="say whether this model uses each parameter")
     pp.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)

@@ -37,7 +37,7 @@ def _solve_parents() -> list[argparse.ArgumentParser]:
 
 def _add_solve_only(p: argparse.ArgumentParser) -> None:
     """The options only ``solve`` takes: LGR degree, mesh, continuation, guard, IPOPT limits and the outputs."""
-    p.add_argument("--degree", type=int, default=3, help="LGR degree (1-9)")
+    p.add_argument("--degree", type=int, default=3, help="LGR degree, 1-9 (collocation points per interval)")
     p.add_argument("--grading", type=float, default=None, help="first/last interval length ratio (default per problem)")
     p.add_argument("--uniform-mesh", action="store_true", help="equal intervals instead of a mesh adapted to the guess")
     p.add_argument(
@@ -48,8 +48,8 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="keep the optimum even if its exact-model replay goes past extension (no phi >= 0 back-off)",
     )
-    p.add_argument("--max-iter", type=int, default=3000)
-    p.add_argument("--tol", type=float, default=1e-8)
+    p.add_argument("--max-iter", type=int, default=3000, help="IPOPT's iteration limit")
+    p.add_argument("--tol", type=float, default=1e-8, help="IPOPT's convergence tolerance (scaled NLP units)")
     p.add_argument("--save", metavar="FILE", help="save the solution (.npz)")
     p.add_argument("--json", metavar="FILE", help="write a JSON summary")
     p.add_argument("--plot", metavar="FILE", help="write a figure of the optimum and its replay (.png, .pdf or .svg)")

@@ -104,14 +104,25 @@ def nodes_option() -> argparse.ArgumentParser:
 def scheme_option() -> argparse.ArgumentParser:
     """``--scheme``, one of ``ocp.SCHEMES`` (the scheme registry)."""
     p = _parent()
-    p.add_argument("--scheme", default="lgr", choices=list(SCHEMES))
+    p.add_argument(
+        "--scheme",
+        default="lgr",
+        choices=list(SCHEMES),
+        help="collocation scheme: lgr (Legendre-Gauss-Radau of --degree d, order 2d-1), hermite-simpson (order 4), "
+        "trapezoidal (order 2)",
+    )
     return p
 
 
 def solver_options() -> argparse.ArgumentParser:
     """``--hessian``, ``--set`` and the multi-start's ``--starts`` and ``--seed``."""
     p = _parent()
-    p.add_argument("--hessian", default="limited-memory", choices=HESSIANS)
+    p.add_argument(
+        "--hessian",
+        default="limited-memory",
+        choices=HESSIANS,
+        help="IPOPT's Hessian: limited-memory (L-BFGS, faster here) or exact (CasADi's exact second derivatives)",
+    )
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
     p.add_argument(
         "--starts",

@@ -24,6 +24,7 @@ from ..studies.sweep_workers import SCHEDULER_TIMEOUT, SweepError
 from ..summary import REPLAY_COLUMNS
 from .arguments import MODEL_CHOICES, ignored_sets, parse_sets
 from .errors import CliError, CliFailure
+from .formatting import RawDescriptionFormatter
 from .outputs import check_outputs
 from .solve_options import (
     ANTAGONIST_HELP,
@@ -110,7 +111,7 @@ def register(subparsers: Any) -> None:
     )
     cp.add_argument("--models", nargs="+", choices=MODEL_CHOICES, default=list(MODEL_CHOICES))
     cp.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)
-    cp.add_argument("--out", default="out/compare")
+    cp.add_argument("--out", default="out/compare", metavar="DIR", help="folder of the table, JSON and figure")
     cp.set_defaults(handler=_compare)
     cv = subparsers.add_parser(
         "convergence",
@@ -121,17 +122,17 @@ def register(subparsers: Any) -> None:
     cv.add_argument("--meshes", "--nodes-list", dest="meshes", nargs="+", type=int, default=[25, 50, 100, 200])
     cv.add_argument("--nodes", nargs="*", action=_NodesRefused, help=argparse.SUPPRESS)
     cv.add_argument("--replay-tol", type=float, default=1e-4)
-    cv.add_argument("--out", default="out/convergence")
+    cv.add_argument("--out", default="out/convergence", metavar="DIR", help="folder of the table and JSON")
     cv.set_defaults(handler=_convergence)
     sw = subparsers.add_parser(
         "sweep",
         help="a parameter grid, warm-started, in parallel",
         parents=[*study, nodes_option(), solver_options(), model_option(STUDY_MODEL), scheme_option()],
         epilog=SWEEP_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=RawDescriptionFormatter,
     )
     sw.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT")
-    sw.add_argument("--workers", type=int, default=2)
+    sw.add_argument("--workers", type=int, default=2, help="local worker processes")
     sw.add_argument("--scheduler", default=None, help="Dask scheduler address (needs pip install '.[cluster]')")
     sw.add_argument(
         "--scheduler-timeout",
@@ -149,7 +150,7 @@ def register(subparsers: Any) -> None:
         metavar="K",
         help=f"largest grid allowed (default {MAX_GRID_POINTS})",
     )
-    sw.add_argument("--out", default="out/sweep")
+    sw.add_argument("--out", default="out/sweep", metavar="DIR", help="folder of the journal, table and figure")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(handler=_sweep)
 

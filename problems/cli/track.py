@@ -58,7 +58,7 @@ def register(subparsers: Any) -> None:
         "--start", choices=STARTS, default="rest", help="initial state: rest hanging, or fitted to the first samples"
     )
     tp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
-    tp.add_argument("--max-iter", type=int, default=3000)
+    tp.add_argument("--max-iter", type=int, default=3000, help="IPOPT's iteration limit")
     tp.add_argument("--save", metavar="FILE", help="save the solution (.npz)")
     tp.add_argument("--json", metavar="FILE", help="write a JSON summary")
     tp.add_argument("--csv", metavar="FILE", help="write the solution on its mesh nodes as CSV")
