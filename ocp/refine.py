@@ -1,0 +1,325 @@
+"""Replay-driven mesh refinement: re-solve on a finer mesh where the exact model disagrees with the optimiser.
+
+After a solve, the optimal control is replayed on the exact model. The replay's deviation from the optimiser's
+trajectory over the whole horizon (not only at the end) is measured against an :class:`Accuracy`: the model's
+limit state (the knee's ``φ``) within an absolute tolerance, every other state within a fraction of its scale.
+If it misses, each mesh interval's *local* error is measured — the exact model integrated across that interval
+alone from the optimiser's state at its start, under its constant inputs — and every interval whose local error
+exceeds its share of the tolerance, or whose interpolant dips below ``φ = 0`` between collocation points, is split
+into equal parts; the problem is re-solved warm on the new mesh (and guarded again), until the replay meets the
+accuracy or the round or interval budget is spent. The approach is the h-part of GPOPS-II's hp-adaptive
+refinement, with the exact-model replay as the error estimate.
+
+Each round is recorded (:class:`RefinementRound`); :class:`Refinement` says whether the result is certified and,
+if not, why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from dynamics import SimulationFailed, simulate
+
+from .backoff import guard_hyperextension
+from .guess import WarmStart
+from .mesh import MeshLayout
+from .options import MAX_INTERVALS
+from .problem import OcpProblem
+from .replay import ReplayReport, replay
+from .solution import Solution, SolveFailed
+from .solve import WARM_IPOPT, solve_on_mesh, warm_resolve
+
+HYPEREXTENSION_TOLERANCE = 1e-7
+"""How far [rad] the limit state may go below 0 on a dense grid (optimiser's interpolant or replay) and still count
+as not hyperextending: the bound holds at the collocation points to IPOPT's bound tolerance (about 1e-8)."""
+
+LOCAL_SHARE = 0.25
+"""An interval is split when its local error exceeds this share of the tolerance (errors of neighbouring intervals
+add up along the replay, so each may spend only part of it)."""
+
+MAX_SPLIT = 4
+"""At most this many parts per interval and round."""
+
+SMOOTHING_DOMINATES = 4.0
+"""When no interval's mesh error exceeds its share, the miss is put down to the model's smoothing if the exact
+model's local errors are this many times the smoothed model's; otherwise the intervals with
+the largest errors are halved, as their errors add up along the replay."""
+
+SAMPLES_PER_INTERVAL = 10
+"""Points per interval at which the local error is compared."""
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """How closely the exact-model replay must follow the optimiser: the model's limit state (``φ``) within
+    ``limit_state`` [its unit, rad for the knee], every other state within ``relative`` of its scale
+    (``Model.scale``), on a dense grid over the whole trajectory."""
+
+    limit_state: float = 1e-4
+    relative: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ("limit_state", "relative"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"Accuracy.{name} must be a finite number > 0, got {value!r}")
+
+    def tolerances(self, model: Any) -> np.ndarray:
+        """The tolerance of each state, in the model's state order and units."""
+        return np.array(
+            [self.limit_state if s == model.limit_state else self.relative * model.scale(s) for s in model.state_names]
+        )
+
+    def describe(self) -> dict[str, float]:
+        return {"limit_state": self.limit_state, "relative": self.relative}
+
+
+@dataclass(frozen=True)
+class RefinementRound:
+    """One round: the mesh solved (``n_intervals``), its worst interval by local error (index and error in
+    tolerances), the replay's worst deviation over the trajectory in tolerances (``replay_error``; ≤ 1 meets the
+    accuracy), the smallest limit state on the optimiser's interpolant and on the replay, and the IPOPT
+    iterations and seconds of the solve that produced it."""
+
+    n_intervals: int
+    worst_interval: int
+    worst_local_error: float
+    replay_error: float
+    worst_state: str
+    min_limit_optimum: float
+    min_limit_replay: float
+    iterations: int
+    seconds: float
+
+    def describe(self) -> dict[str, Any]:
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """The refined solution, its rounds, whether the replay meets ``accuracy`` without hyperextension
+    (``certified``) and, when it does not, why (``reason``)."""
+
+    solution: Solution
+    rounds: tuple[RefinementRound, ...]
+    accuracy: Accuracy
+    certified: bool
+    reason: str
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "accuracy": self.accuracy.describe(),
+            "certified": self.certified,
+            "reason": self.reason,
+            "rounds": [r.describe() for r in self.rounds],
+        }
+
+
+def local_errors(
+    solution: Solution, accuracy: Accuracy, exact: bool = False, samples: int = SAMPLES_PER_INTERVAL
+) -> np.ndarray:
+    """Each interval's local error in tolerances: the model integrated across the interval alone, from the
+    optimiser's state at its start under the solution's inputs, against the optimiser's interpolant
+    (``samples + 1`` points per interval; ``inf`` where the integration fails). By default the model is the
+    problem's own (smoothed) one, so the error is the mesh's; ``exact=True`` adds the smoothing's."""
+    problem = solution.problem
+    model = problem.model
+    tol = accuracy.tolerances(model)[:, None]
+    nodes = solution.t
+    x_nodes = solution.x_points[:, :: solution.m]
+    control = solution.control_function()
+    errors = np.empty(solution.n_intervals)
+    for k in range(solution.n_intervals):
+        tt = np.linspace(nodes[k], nodes[k + 1], samples + 1)
+        try:
+            traj = simulate(
+                model,
+                problem.params,
+                control,
+                nodes[k + 1],
+                x_nodes[:, k],
+                t0=nodes[k],
+                rtol=1e-10,
+                atol_scale=1e-11,
+                smoothing=None if exact else problem.smoothing,
+            )
+        except SimulationFailed:
+            errors[k] = math.inf
+            continue
+        errors[k] = float(np.max(np.abs(traj.state_at(tt) - solution.evaluate(tt)) / tol))
+    return errors
+
+
+def replay_error(report: ReplayReport, model: Any, accuracy: Accuracy) -> tuple[float, str]:
+    """The replay's worst deviation from the optimiser over the dense grid, in tolerances, and the state it is in."""
+    tol = accuracy.tolerances(model)
+    ratios = [report.max_abs_error[s] / tol[i] for i, s in enumerate(model.state_names)]
+    worst = int(np.argmax(ratios))
+    return float(ratios[worst]), model.state_names[worst]
+
+
+def dips(solution: Solution, per_interval: int = 20) -> np.ndarray:
+    """Intervals in which the optimiser's interpolant of the limit state goes below ``−HYPEREXTENSION_TOLERANCE``."""
+    name = solution.model.limit_state
+    if name is None:
+        return np.zeros(solution.n_intervals, dtype=bool)
+    t = solution.dense_times(per_interval)[:-1].reshape(solution.n_intervals, per_interval)
+    values = solution.output(name, t.ravel()).reshape(t.shape)
+    return values.min(axis=1) < -HYPEREXTENSION_TOLERANCE
+
+
+def split_layout(layout: MeshLayout, parts: np.ndarray) -> MeshLayout:
+    """``layout`` with interval ``k`` cut into ``parts[k]`` equal intervals (``input_scaling`` kept)."""
+    fractions = np.repeat(layout.array() / parts, parts)
+    return MeshLayout(tuple(fractions), layout.input_scaling)
+
+
+def parts_to_split(errors: np.ndarray, dipping: np.ndarray, order: int) -> np.ndarray:
+    """How many parts each interval is cut into: ``⌈(e/share)^(1/(order+1))⌉`` (the local error of a scheme of
+    ``order`` falls as ``h^(order+1)``), between 2 and :data:`MAX_SPLIT` where the local error ``e`` exceeds
+    :data:`LOCAL_SHARE` or the interpolant dips below 0, 1 elsewhere."""
+    ratio = np.where(np.isfinite(errors), errors, 1e12) / LOCAL_SHARE
+    parts = np.ones(errors.size, dtype=int)
+    over = ratio > 1.0
+    parts[over] = np.clip(np.ceil(ratio[over] ** (1.0 / (order + 1))), 2, MAX_SPLIT).astype(int)
+    parts[dipping & ~over] = 2
+    return parts
+
+
+def _hyperextension(solution: Solution, report: ReplayReport) -> tuple[float, float]:
+    """The smallest limit state on the optimiser's dense interpolant and on the replay (NaN without one)."""
+    return float(solution.min_phi), float(report.min_phi)
+
+
+def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProblem) -> Solution:
+    """``problem`` solved on ``layout``, warm-started from ``solution`` (primal, :data:`ocp.solve.WARM_IPOPT`), then
+    guarded against hyperextension like every solve (the back-off measured anew on the new mesh)."""
+    options = solution.options
+    ipopt = options.ipopt
+    warm_options = replace(
+        options,
+        n_intervals=layout.n_intervals,
+        continuation=False,
+        ipopt=replace(ipopt, extra=WARM_IPOPT + ipopt.extra),
+    )
+    resolved = solve_on_mesh(problem, warm_options, WarmStart(solution), layout, role="refine")
+    resolved = replace(resolved, options=replace(options, n_intervals=layout.n_intervals))
+    if options.guard_hyperextension:
+        resolved = guard_hyperextension(resolved, warm_resolve)
+    return resolved
+
+
+def refine(
+    solution: Solution,
+    accuracy: Accuracy | None = None,
+    problem: OcpProblem | None = None,
+    max_rounds: int = 4,
+    max_intervals: int = MAX_INTERVALS,
+) -> Refinement:
+    """Refine ``solution``'s mesh until its exact-model replay meets ``accuracy`` without hyperextension (see the
+    module docstring), at most ``max_rounds`` re-solves and ``max_intervals`` intervals. ``problem`` is what is
+    re-solved (default ``solution.problem``; pass the problem before the hyperextension guard backed ``φ ≥ 0`` off,
+    so that each mesh gets only the back-off it needs). A solution that already
+    meets it is returned unchanged with one round recorded. A failed re-solve ends the refinement with the last
+    good solution, uncertified, and the failure as the reason."""
+    accuracy = accuracy or Accuracy()
+    problem = problem or solution.problem
+    model = solution.model
+    order = solution.options.scheme.order
+    rounds: list[RefinementRound] = []
+    current = solution
+    iterations, seconds = solution.iterations, solution.wall_time_s
+    reason = ""
+    for round_index in range(max_rounds + 1):
+        report = replay(current)
+        error, state = replay_error(report, model, accuracy)
+        min_opt, min_rep = _hyperextension(current, report)
+        dipping = dips(current)
+        hyper = min_rep < -HYPEREXTENSION_TOLERANCE or bool(dipping.any())
+        met = report.success and error <= 1.0 and not hyper
+        local = local_errors(current, accuracy) if not met else np.zeros(current.n_intervals)
+        worst = int(np.argmax(local))
+        rounds.append(
+            RefinementRound(
+                current.n_intervals, worst, float(local[worst]), error, state, min_opt, min_rep, iterations, seconds
+            )
+        )
+        if met:
+            return Refinement(current, tuple(rounds), accuracy, True, "")
+        reason = _miss(report, error, state, accuracy, min_opt, min_rep, model)
+        if round_index == max_rounds:
+            reason += f"; {max_rounds} refinement rounds spent"
+            break
+        parts = parts_to_split(local, dipping, order)
+        if not np.any(parts > 1):
+            exact = local_errors(current, accuracy, exact=True)
+            if float(np.max(exact)) > SMOOTHING_DOMINATES * local[worst]:
+                reason += (
+                    f"; the mesh is not the cause: each interval's local error is at most {local[worst]:.2g} "
+                    f"tolerances on the optimiser's smoothed model but {float(np.max(exact)):.2g} on the exact "
+                    f"model (interval {int(np.argmax(exact))}), so the deviation is the model's smoothing"
+                )
+                break
+            # no interval misses on its own but their errors add up along the replay: halve the largest ones
+            parts[local >= 0.25 * local[worst]] = 2
+        layout = split_layout(current.mesh, parts)
+        if layout.n_intervals > max_intervals:
+            reason += f"; refining to {layout.n_intervals} intervals would exceed the budget of {max_intervals}"
+            break
+        started = time.perf_counter()
+        try:
+            resolved = resolve_on_layout(current, layout, problem)
+        except SolveFailed as exc:
+            reason += f"; the re-solve on {layout.n_intervals} intervals failed: {exc.status}"
+            break
+        iterations, seconds = resolved.iterations, time.perf_counter() - started
+        current = _combined(current, resolved)
+    return Refinement(current, tuple(rounds), accuracy, False, reason)
+
+
+def _combined(original: Solution, refined: Solution) -> Solution:
+    """``refined`` with the record of every solve behind it: ``original``'s stages, then the refinement's, and the
+    iterations and seconds of all."""
+    earlier = tuple(replace(st, kept=False) for st in original.stages)
+    return replace(
+        refined,
+        iterations=original.iterations + refined.iterations,
+        wall_time_s=original.wall_time_s + refined.wall_time_s,
+        build_time_s=original.build_time_s + refined.build_time_s,
+        guard_time_s=original.guard_time_s + refined.guard_time_s,
+        guess=original.guess,
+        stages=earlier + refined.stages,
+        notes=original.notes + refined.notes,
+    )
+
+
+def _miss(
+    report: ReplayReport,
+    error: float,
+    state: str,
+    accuracy: Accuracy,
+    min_opt: float,
+    min_rep: float,
+    model: Any,
+) -> str:
+    """Why a round does not meet the accuracy, in words."""
+    if not report.success:
+        return f"the replay failed: {report.message}"
+    parts = []
+    if error > 1.0:
+        tol = accuracy.tolerances(model)[model.state_names.index(state)]
+        unit = model.unit(state)
+        parts.append(
+            f"the replay's {state} deviates by {report.max_abs_error[state]:.3g} {unit} (tolerance {tol:.3g} {unit})"
+        )
+    name = model.limit_state
+    if min_opt < -HYPEREXTENSION_TOLERANCE:
+        parts.append(f"the optimiser's {name} dips to {min_opt:.3g} between collocation points")
+    if min_rep < -HYPEREXTENSION_TOLERANCE:
+        parts.append(f"the replay's {name} goes to {min_rep:.3g}")
+    return "; ".join(parts)
