@@ -3,12 +3,14 @@
 After a solve, the optimal control is replayed on the exact model. The replay's deviation from the optimiser's
 trajectory over the whole horizon (not only at the end) is measured against an :class:`Accuracy`: the model's
 limit state (the knee's ``φ``) within an absolute tolerance, every other state within a fraction of its scale.
-If it misses, each mesh interval's *local* error is measured — the exact model integrated across that interval
-alone from the optimiser's state at its start, under its constant inputs — and every interval whose local error
-exceeds its share of the tolerance, or whose interpolant dips below ``φ = 0`` between collocation points, is split
-into equal parts; the problem is re-solved warm on the new mesh (and guarded again), until the replay meets the
-accuracy or the round or interval budget is spent. The approach is the h-part of GPOPS-II's hp-adaptive
-refinement, with the exact-model replay as the error estimate.
+If it misses, each mesh interval's *local* error is measured — the optimiser's own (smoothed) model integrated
+across that interval alone from the optimiser's state at its start, under its constant inputs — and every interval
+whose local error exceeds its share of the tolerance, or whose interpolant dips below ``φ = 0`` between collocation
+points, is split into equal parts; the problem is re-solved warm on the new mesh (and guarded again), until the
+replay meets the accuracy or the round or interval budget is spent. This is the h-part of GPOPS-II's hp-adaptive
+refinement, with the exact-model replay as the error estimate. Where the mesh is not the cause — the control
+replayed on the optimiser's own smoothed model follows the optimiser, the exact model does not — the model's
+smoothing is narrowed instead and the problem re-solved on the same mesh.
 
 Each round is recorded (:class:`RefinementRound`); :class:`Refinement` says whether the result is certified and,
 if not, why.
@@ -45,10 +47,16 @@ add up along the replay, so each may spend only part of it)."""
 MAX_SPLIT = 4
 """At most this many parts per interval and round."""
 
-SMOOTHING_DOMINATES = 4.0
-"""When no interval's mesh error exceeds its share, the miss is put down to the model's smoothing if the exact
-model's local errors are this many times the smoothed model's; otherwise the intervals with
-the largest errors are halved, as their errors add up along the replay."""
+OWN_MODEL_SHARE = 0.5
+"""When no interval's local error exceeds its share, the control is also replayed on the optimiser's own smoothed
+model: if that replay stays within this share of the tolerance, the mesh is not the cause and the smoothing is
+narrowed; otherwise the errors add up along the replay and the intervals with the largest local errors are halved."""
+
+SHARPENING = 10.0
+"""When the smoothing, not the mesh, is the cause, every smoothing width is divided by this and the problem
+re-solved warm on the same mesh (at most ``max_sharpenings`` times): the narrower model is closer to the exact one
+(on the default complete min-time optimum, 10x narrower takes the replay's ``lm_dot`` deviation from 2.3 to 0.6
+tolerances in 19 iterations; docs/decisions.md#refinement)."""
 
 SAMPLES_PER_INTERVAL = 10
 """Points per interval at which the local error is compared."""
@@ -83,8 +91,9 @@ class Accuracy:
 class RefinementRound:
     """One round: the mesh solved (``n_intervals``), its worst interval by local error (index and error in
     tolerances), the replay's worst deviation over the trajectory in tolerances (``replay_error``; ≤ 1 meets the
-    accuracy), the smallest limit state on the optimiser's interpolant and on the replay, and the IPOPT
-    iterations and seconds of the solve that produced it."""
+    accuracy), the smallest limit state on the optimiser's interpolant and on the replay, the IPOPT iterations and
+    seconds of the solve that produced it, and how many times narrower than the problem's its model's smoothing
+    was."""
 
     n_intervals: int
     worst_interval: int
@@ -95,6 +104,7 @@ class RefinementRound:
     min_limit_replay: float
     iterations: int
     seconds: float
+    smoothing_narrowed: float = 1.0
 
     def describe(self) -> dict[str, Any]:
         return dict(vars(self))
@@ -120,13 +130,10 @@ class Refinement:
         }
 
 
-def local_errors(
-    solution: Solution, accuracy: Accuracy, exact: bool = False, samples: int = SAMPLES_PER_INTERVAL
-) -> np.ndarray:
-    """Each interval's local error in tolerances: the model integrated across the interval alone, from the
-    optimiser's state at its start under the solution's inputs, against the optimiser's interpolant
-    (``samples + 1`` points per interval; ``inf`` where the integration fails). By default the model is the
-    problem's own (smoothed) one, so the error is the mesh's; ``exact=True`` adds the smoothing's."""
+def local_errors(solution: Solution, accuracy: Accuracy, samples: int = SAMPLES_PER_INTERVAL) -> np.ndarray:
+    """Each interval's local error in tolerances, the mesh's alone: the problem's own (smoothed) model integrated
+    across the interval from the optimiser's state at its start under the solution's inputs, against the
+    optimiser's interpolant (``samples + 1`` points per interval; ``inf`` where the integration fails)."""
     problem = solution.problem
     model = problem.model
     tol = accuracy.tolerances(model)[:, None]
@@ -146,13 +153,35 @@ def local_errors(
                 t0=nodes[k],
                 rtol=1e-10,
                 atol_scale=1e-11,
-                smoothing=None if exact else problem.smoothing,
+                smoothing=problem.smoothing,
             )
         except SimulationFailed:
             errors[k] = math.inf
             continue
         errors[k] = float(np.max(np.abs(traj.state_at(tt) - solution.evaluate(tt)) / tol))
     return errors
+
+
+def own_model_error(solution: Solution, accuracy: Accuracy) -> float:
+    """The worst deviation, in tolerances, of the control replayed on the optimiser's own (smoothed) model from the
+    optimiser's trajectory: what the mesh alone costs (``inf`` if the integration fails)."""
+    problem = solution.problem
+    try:
+        traj = simulate(
+            problem.model,
+            problem.params,
+            solution.control_function(),
+            solution.t_final,
+            problem.initial_state(),
+            rtol=1e-10,
+            atol_scale=1e-11,
+            smoothing=problem.smoothing,
+        )
+    except SimulationFailed:
+        return math.inf
+    t = solution.dense_times()
+    tol = accuracy.tolerances(problem.model)[:, None]
+    return float(np.max(np.abs(traj.state_at(t) - solution.evaluate(t)) / tol))
 
 
 def replay_error(report: ReplayReport, model: Any, accuracy: Accuracy) -> tuple[float, str]:
@@ -196,6 +225,13 @@ def _hyperextension(solution: Solution, report: ReplayReport) -> tuple[float, fl
     return float(solution.min_phi), float(report.min_phi)
 
 
+def sharpened(problem: OcpProblem, factor: float) -> OcpProblem:
+    """``problem`` with every smoothing width divided by ``factor``."""
+    sm = problem.smoothing
+    narrow = {name: getattr(sm, name) / factor for name in ("length", "force", "velocity", "activation")}
+    return replace(problem, smoothing=replace(sm, **narrow))
+
+
 def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProblem) -> Solution:
     """``problem`` solved on ``layout``, warm-started from ``solution`` (primal, :data:`ocp.solve.WARM_IPOPT`), then
     guarded against hyperextension like every solve (the back-off measured anew on the new mesh)."""
@@ -220,6 +256,7 @@ def refine(
     problem: OcpProblem | None = None,
     max_rounds: int = 4,
     max_intervals: int = MAX_INTERVALS,
+    max_sharpenings: int = 2,
 ) -> Refinement:
     """Refine ``solution``'s mesh until its exact-model replay meets ``accuracy`` without hyperextension (see the
     module docstring), at most ``max_rounds`` re-solves and ``max_intervals`` intervals. ``problem`` is what is
@@ -235,6 +272,7 @@ def refine(
     current = solution
     iterations, seconds = solution.iterations, solution.wall_time_s
     reason = ""
+    sharpenings = 0
     for round_index in range(max_rounds + 1):
         report = replay(current)
         error, state = replay_error(report, model, accuracy)
@@ -246,7 +284,16 @@ def refine(
         worst = int(np.argmax(local))
         rounds.append(
             RefinementRound(
-                current.n_intervals, worst, float(local[worst]), error, state, min_opt, min_rep, iterations, seconds
+                current.n_intervals,
+                worst,
+                float(local[worst]),
+                error,
+                state,
+                min_opt,
+                min_rep,
+                iterations,
+                seconds,
+                SHARPENING**sharpenings,
             )
         )
         if met:
@@ -256,18 +303,24 @@ def refine(
             reason += f"; {max_rounds} refinement rounds spent"
             break
         parts = parts_to_split(local, dipping, order)
+        layout, change = split_layout(current.mesh, parts), f"the re-solve on {int(parts.sum())} intervals"
         if not np.any(parts > 1):
-            exact = local_errors(current, accuracy, exact=True)
-            if float(np.max(exact)) > SMOOTHING_DOMINATES * local[worst]:
-                reason += (
-                    f"; the mesh is not the cause: each interval's local error is at most {local[worst]:.2g} "
-                    f"tolerances on the optimiser's smoothed model but {float(np.max(exact)):.2g} on the exact "
-                    f"model (interval {int(np.argmax(exact))}), so the deviation is the model's smoothing"
-                )
-                break
-            # no interval misses on its own but their errors add up along the replay: halve the largest ones
-            parts[local >= 0.25 * local[worst]] = 2
-        layout = split_layout(current.mesh, parts)
+            own = own_model_error(current, accuracy)
+            if own <= OWN_MODEL_SHARE:
+                # the mesh follows the optimiser's own model: the smoothing is the cause, narrow it on the same mesh
+                if sharpenings == max_sharpenings:
+                    reason += (
+                        f"; the mesh is not the cause (the optimiser's own smoothed model replays within {own:.2g} "
+                        f"tolerances) but the smoothing, already narrowed {SHARPENING**sharpenings:g}x"
+                    )
+                    break
+                sharpenings += 1
+                problem = sharpened(problem, SHARPENING)
+                layout, change = current.mesh, f"the re-solve with a {SHARPENING**sharpenings:g}x narrower smoothing"
+            else:
+                # no interval misses on its own but their errors add up along the replay: halve the largest ones
+                parts[local >= 0.25 * local[worst]] = 2
+                layout, change = split_layout(current.mesh, parts), f"the re-solve on {int(parts.sum())} intervals"
         if layout.n_intervals > max_intervals:
             reason += f"; refining to {layout.n_intervals} intervals would exceed the budget of {max_intervals}"
             break
@@ -275,7 +328,7 @@ def refine(
         try:
             resolved = resolve_on_layout(current, layout, problem)
         except SolveFailed as exc:
-            reason += f"; the re-solve on {layout.n_intervals} intervals failed: {exc.status}"
+            reason += f"; {change} failed: {exc.status}"
             break
         iterations, seconds = resolved.iterations, time.perf_counter() - started
         current = _combined(current, resolved)

@@ -108,4 +108,4 @@ def test_a_spent_budget_is_reported_not_certified(coarse_refinement):
     )
     too_few = refine(solution, max_intervals=21, problem=solution.problem)
     assert not too_few.certified and "would exceed the budget of 21" in too_few.reason
-    assert float(np.max(local_errors(solution, Accuracy()))) > 10.0  # the mesh, not the smoothing, is the cause
+    assert float(np.max(local_errors(solution, Accuracy()))) > 10.0  # the mesh is the cause (measured 48)

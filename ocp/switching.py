@@ -1,0 +1,289 @@
+"""Exact switching times of bang-bang optima, by shooting on the exact model.
+
+A piecewise-constant transcription can only switch an input at a mesh node; between nodes the optimiser puts an
+intermediate value on the one interval that holds the switch (``n ≈ 0.67`` for one ms at ``n = 1`` and half a ms
+at 0), the mesh's approximation of a switch. :func:`bang_bang_structure` recognises such an optimum — every input
+at one of its bounds except in short switch windows between arcs at different bounds — and estimates each switch
+time so that the window keeps its ``∫u dt``. :func:`shoot_switches` then takes the switch times (and a free final
+time) as the only unknowns, integrates the exact, unsmoothed model under the ideal bang-bang inputs, and solves
+the small problem left: with as many unknowns as terminal conditions (one switch and a free final time, the
+minimum-time case) the terminal conditions are a root to find (MINPACK's hybrid method), otherwise the objective
+is optimised with the terminal conditions as equalities and ``φ ≥ 0`` on the replayed path (SLSQP). The result
+(:class:`ExactSwitching`) gives the switch times, the final time, the objective and the exact model's terminal
+miss.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize, root
+
+from dynamics import Inputs, PiecewiseConstant, SimulationFailed, Trajectory, simulate
+
+from .collocation import input_bounds
+from .problem import OcpProblem
+from .solution import Solution
+
+BOUND_TOLERANCE = 1e-3
+"""An input within this of a bound counts as at the bound."""
+
+MIN_ARC = 3
+"""A bang arc spans at least this many intervals; shorter runs at a bound belong to a switch window."""
+
+HYPEREXTENSION = 1e-7
+"""How far [rad] below 0 the exact model's limit state may go on the shooting's path (its integration noise)."""
+
+WINDOW_SHARE = 0.02
+"""A switch window may span at most this share of the final time."""
+
+
+@dataclass(frozen=True)
+class BangBang:
+    """One input's bang-bang structure: the bound ``values`` of its arcs, in order, and the estimated ``switches``
+    between them [s] (one fewer than the arcs)."""
+
+    name: str
+    values: tuple[float, ...]
+    switches: tuple[float, ...]
+
+
+def bang_bang_structure(solution: Solution) -> tuple[BangBang, ...] | None:
+    """Each input's bang-bang structure, or ``None`` if some input is not bang-bang (see the module docstring):
+    an intermediate value outside a short window between arcs at different bounds."""
+    structure = []
+    lows, highs = input_bounds(solution.problem)
+    for i, name in enumerate(solution.model.input_names):
+        found = _one_input(solution, solution.u[i], lows[i], highs[i])
+        if found is None:
+            return None
+        values, switches = found
+        structure.append(BangBang(name, values, switches))
+    return tuple(structure)
+
+
+def _one_input(
+    solution: Solution, u: np.ndarray, lo: float, hi: float
+) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+    """The arcs' bound values and the switch times of one input, or ``None`` if it is not bang-bang."""
+    if hi - lo < BOUND_TOLERANCE:  # a fixed input: one arc
+        return (float(lo),), ()
+    label = np.where(np.abs(u - lo) < BOUND_TOLERANCE, 0, np.where(np.abs(u - hi) < BOUND_TOLERANCE, 1, -1))
+    # bang arcs: runs of one bound at least MIN_ARC intervals long
+    arcs: list[tuple[int, int, int]] = []  # (first, last, label)
+    k = 0
+    while k < u.size:
+        j = k
+        while j + 1 < u.size and label[j + 1] == label[k]:
+            j += 1
+        if label[k] >= 0 and j - k + 1 >= MIN_ARC:
+            arcs.append((k, j, int(label[k])))
+        k = j + 1
+    if not arcs or arcs[0][0] != 0 or arcs[-1][1] != u.size - 1:
+        return None
+    nodes = solution.t
+    values, switches = [lo if arcs[0][2] == 0 else hi], []
+    for (_, end, a), (start, _, b) in zip(arcs[:-1], arcs[1:], strict=True):
+        if a == b:
+            return None
+        t0, t1 = nodes[end + 1], nodes[start]
+        if t1 - t0 > WINDOW_SHARE * solution.t_final:
+            return None
+        va, vb = (lo, hi)[a], (lo, hi)[b]
+        h = np.diff(nodes)[end + 1 : start]
+        # the switch that keeps the window's integral: va on [t0, ts), vb on [ts, t1)
+        share = float(np.sum(h * (u[end + 1 : start] - vb)) / (va - vb)) if h.size else 0.0
+        switches.append(t0 + min(max(share, 0.0), t1 - t0))
+        values.append(vb)
+    return tuple(float(v) for v in values), tuple(switches)
+
+
+@dataclass(frozen=True)
+class ExactSwitching:
+    """The bang-bang optimum on the exact model: each input's arc values and switch times [s], the final time
+    [s], the objective, the terminal miss (state: exact value − target), the smallest limit state on the path,
+    whether SLSQP converged (``success``, ``message``), the simulations it took and the seconds. ``mesh_switches``
+    and ``mesh_t_final`` are the collocation solution's estimates it started from."""
+
+    inputs: tuple[BangBang, ...]
+    t_final: float
+    objective: float
+    terminal_miss: dict[str, float]
+    min_limit_state: float
+    success: bool
+    message: str
+    simulations: int
+    seconds: float
+    mesh_switches: tuple[tuple[float, ...], ...]
+    mesh_t_final: float
+
+    @property
+    def switch_times(self) -> dict[str, tuple[float, ...]]:
+        return {b.name: b.switches for b in self.inputs}
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "switch_times": {b.name: list(b.switches) for b in self.inputs},
+            "arc_values": {b.name: list(b.values) for b in self.inputs},
+            "t_final": self.t_final,
+            "objective": self.objective,
+            "terminal_miss": self.terminal_miss,
+            "min_limit_state": self.min_limit_state,
+            "success": self.success,
+            "message": self.message,
+            "simulations": self.simulations,
+            "seconds": self.seconds,
+            "mesh_switch_times": {b.name: list(s) for b, s in zip(self.inputs, self.mesh_switches, strict=True)},
+            "mesh_t_final": self.mesh_t_final,
+        }
+
+
+class _TrajectoryQuantities:
+    """What an objective reads (:class:`ocp.objectives.Quantities`), from a simulated trajectory: samples and
+    trapezoidal weights."""
+
+    def __init__(self, traj: Trajectory, T: float, time_scale: float) -> None:
+        self.traj, self.T, self.time_scale = traj, T, time_scale
+        t = traj.t
+        w = np.zeros_like(t)
+        w[1:] += 0.5 * np.diff(t)
+        w[:-1] += 0.5 * np.diff(t)
+        self._w = w
+
+    def final(self, name: str) -> float:
+        return self.traj.value_at(name, self.T)
+
+    def along(self, name: str) -> np.ndarray:
+        return np.asarray(self.traj[name])[None, :]
+
+    def weights(self) -> np.ndarray:
+        return self._w[None, :]
+
+    def times(self) -> np.ndarray:
+        return np.asarray(self.traj.t)[None, :]
+
+    def scale(self, name: str) -> float:
+        return self.traj.model.scale(name)
+
+
+def shoot_switches(
+    solution: Solution, problem: OcpProblem | None = None, structure: tuple[BangBang, ...] | None = None
+) -> ExactSwitching | None:
+    """The exact switching times of ``solution``'s bang-bang optimum for ``problem`` (default the solution's own;
+    pass the problem before the hyperextension guard backed ``φ ≥ 0`` off: the shooting runs on the exact model and
+    needs no back-off), or ``None`` when it is not bang-bang or has no switch to move."""
+    structure = structure if structure is not None else bang_bang_structure(solution)
+    if structure is None or not any(b.switches for b in structure):
+        return None
+    problem = problem or solution.problem
+    model = problem.model
+    free = problem.free_time
+    counts = [len(b.switches) for b in structure]
+    z0 = np.array([s for b in structure for s in b.switches] + ([solution.t_final] if free else []))
+    scale = solution.t_final
+    started = time.perf_counter()
+    runs = [0]
+    cache: dict[bytes, tuple[Trajectory | None, float]] = {}
+
+    def unpack(z: np.ndarray) -> tuple[list[np.ndarray], float]:
+        T = float(z[-1]) if free else float(problem.final_time)
+        parts, k = [], 0
+        for c in counts:
+            parts.append(np.asarray(z[k : k + c]))
+            k += c
+        return parts, T
+
+    def run(zs: np.ndarray) -> tuple[Trajectory | None, float]:
+        key = zs.tobytes()
+        if key not in cache:
+            z = zs * scale
+            parts, T = unpack(z)
+            runs[0] += 1
+            try:
+                controls = {
+                    b.name: PiecewiseConstant(np.concatenate([[0.0], np.clip(s, 0.0, T), [T]]), np.array(b.values))
+                    for b, s in zip(structure, parts, strict=True)
+                }
+                traj = simulate(
+                    model,
+                    problem.params,
+                    Inputs(model.input_names, controls),
+                    T,
+                    problem.initial_state(),
+                    rtol=1e-10,
+                    atol_scale=1e-11,
+                    smoothing=None,
+                )
+            except (SimulationFailed, ValueError):
+                cache[key] = (None, T)
+            else:
+                cache[key] = (traj, T)
+        return cache[key]
+
+    objective = problem.objective
+    sign = -1.0 if objective.maximize else 1.0
+    value_scale = abs(solution.objective) or 1.0
+
+    def cost(zs: np.ndarray) -> float:
+        traj, T = run(zs)
+        if traj is None:
+            return 1e6
+        return sign * float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))) / value_scale
+
+    def terminal(zs: np.ndarray) -> np.ndarray:
+        traj, T = run(zs)
+        if traj is None:
+            return np.full(len(problem.terminal), 1e3)
+        return np.array([(traj.value_at(n, T) - v) / model.scale(n) for n, v in problem.terminal.items()], dtype=float)
+
+    limit = model.limit_state
+
+    def path(zs: np.ndarray) -> np.ndarray:
+        traj, _ = run(zs)
+        if traj is None or limit is None:
+            return np.array([-1.0 if traj is None else 0.0])
+        # φ ≥ 0 on the path and each input's switches in order within [0, T]
+        parts, T = unpack(zs * scale)
+        order = np.concatenate([np.diff(np.concatenate([[0.0], s, [T]])) for s in parts]) / scale
+        return np.concatenate([[traj.extremum(limit, "min")[0] / model.scale(limit)], order])
+
+    if problem.terminal and len(problem.terminal) == z0.size:
+        # as many unknowns as terminal conditions (one switch and a free T, the minimum-time case): a root
+        res = root(terminal, z0 / scale, method="hybr", options={"xtol": 1e-12})
+        if res.success and float(np.min(path(np.asarray(res.x)))) < -HYPEREXTENSION:
+            res.success, res.message = False, "the exact model's path goes past the limit state"
+    else:
+        constraints = [{"type": "ineq", "fun": path}]
+        if problem.terminal:
+            constraints.append({"type": "eq", "fun": terminal})
+        res = minimize(
+            cost, z0 / scale, method="SLSQP", constraints=constraints, options={"ftol": 1e-10, "maxiter": 100}
+        )
+    z = np.asarray(res.x) * scale
+    traj, T = run(np.asarray(res.x))
+    parts, _ = unpack(z)
+    exact = tuple(BangBang(b.name, b.values, tuple(float(v) for v in s)) for b, s in zip(structure, parts, strict=True))
+    if traj is None:
+        miss = {n: math.nan for n in problem.terminal}
+        value, min_limit = math.nan, math.nan
+    else:
+        miss = {n: float(traj.value_at(n, T) - v) for n, v in problem.terminal.items()}
+        value = float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
+        min_limit = traj.extremum(limit, "min")[0] if limit is not None else math.nan
+    return ExactSwitching(
+        inputs=exact,
+        t_final=T,
+        objective=value,
+        terminal_miss=miss,
+        min_limit_state=float(min_limit),
+        success=bool(res.success) and traj is not None,
+        message=str(res.message),
+        simulations=runs[0],
+        seconds=time.perf_counter() - started,
+        mesh_switches=tuple(b.switches for b in structure),
+        mesh_t_final=solution.t_final,
+    )
