@@ -58,6 +58,10 @@ re-solved warm on the same mesh (at most ``max_sharpenings`` times): the narrowe
 (on the default complete min-time optimum, 10x narrower takes the replay's ``lm_dot`` deviation from 2.3 to 0.6
 tolerances in 19 iterations; docs/decisions.md#refinement)."""
 
+REFINE_MAX_ITER = 500
+"""IPOPT's iteration limit for a refinement re-solve: it starts at the previous mesh's optimum (measured: 9 to 364
+iterations; a re-solve that fails spends this, not the 3000 of a cold solve)."""
+
 SAMPLES_PER_INTERVAL = 10
 """Points per interval at which the local error is compared."""
 
@@ -241,7 +245,7 @@ def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProble
         options,
         n_intervals=layout.n_intervals,
         continuation=False,
-        ipopt=replace(ipopt, extra=WARM_IPOPT + ipopt.extra),
+        ipopt=replace(ipopt, max_iter=min(ipopt.max_iter, REFINE_MAX_ITER), extra=WARM_IPOPT + ipopt.extra),
     )
     resolved = solve_on_mesh(problem, warm_options, WarmStart(solution), layout, role="refine")
     resolved = replace(resolved, options=replace(options, n_intervals=layout.n_intervals))
