@@ -7,6 +7,7 @@ from typing import Any
 
 from ocp import Solution, SolutionFileError
 
+from ..plots.style import DEGREES_HELP
 from .errors import CliError
 from .outputs import check_outputs
 from .solution_report import finish
@@ -18,6 +19,7 @@ def register(subparsers: Any) -> None:
     rp.add_argument("file")
     rp.add_argument("--json", metavar="FILE")
     rp.add_argument("--plot", metavar="FILE")
+    rp.add_argument("--degrees", "--plot-degrees", dest="plot_degrees", action="store_true", help=DEGREES_HELP)
     rp.set_defaults(handler=_replay)
 
 

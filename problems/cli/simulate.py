@@ -13,7 +13,8 @@ from dynamics import Burst, Control, KneeModel, KneeParameters, Passive, Traject
 from dynamics.simulate import MAX_EVALUATIONS, MAX_T_FINAL
 
 from ..files import write_columns, write_json
-from ..plots.trajectories import plot_trajectory
+from ..plots.style import DEGREES_HELP
+from ..plots.trajectories import plot_trajectory, simulation_title
 from ..thesis import ThesisRun, compare, get_run
 from .arguments import (
     MODEL_METAVAR,
@@ -84,6 +85,7 @@ def register(subparsers: Any) -> None:
     sp.add_argument("--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON")
     sp.add_argument("--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]')")
     sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time")
+    sp.add_argument("--degrees", "--plot-degrees", dest="plot_degrees", action="store_true", help=DEGREES_HELP)
     sp.set_defaults(handler=run_simulate)
 
 
@@ -230,5 +232,6 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.csv:
         print(f"  wrote {write_columns(args.csv, traj.columns())}")
     if args.plot:
-        print(f"  wrote {plot_trajectory(traj, args.plot)}")
+        title = simulation_title(traj, how, run.number if run is not None else None)
+        print(f"  wrote {plot_trajectory(traj, args.plot, title=title, degrees=args.plot_degrees)}")
     return 0

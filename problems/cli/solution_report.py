@@ -59,7 +59,7 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
     if args.json:
         write_json(args.json, summary)
     if args.plot:
-        plot_solution(solution, report, args.plot)
+        plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
         print(f"  plot {args.plot}")
     if misses:
         print(

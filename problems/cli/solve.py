@@ -8,6 +8,7 @@ from typing import Any
 from ocp import OcpProblem, SolveFailed, solve
 from ocp.multistart import solve_multistart
 
+from ..plots.style import DEGREES_HELP
 from ..registry import PROBLEMS, ProblemEntry, guesses
 from ..settings import BoundError
 from .arguments import ignored_sets, parse_sets
@@ -54,6 +55,7 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="FILE", help="write a JSON summary")
     p.add_argument("--plot", metavar="FILE", help="write a figure of the optimum and its replay (.png, .pdf or .svg)")
     p.add_argument("--quiet", action="store_true", help="silence IPOPT's iteration log")
+    p.add_argument("--degrees", "--plot-degrees", dest="plot_degrees", action="store_true", help=DEGREES_HELP)
 
 
 def register(subparsers: Any) -> None:

@@ -12,6 +12,7 @@ from dynamics import KneeParameters
 from ocp import SCHEMES
 
 from ..files import write_study_json, write_table
+from ..plots.convergence import plot_convergence
 from ..plots.solutions import plot_comparison
 from ..plots.sweeps import plot_sweep
 from ..settings import BoundError
@@ -120,7 +121,7 @@ def register(subparsers: Any) -> None:
     )
     cv.add_argument("--schemes", nargs="+", choices=SCHEMES, default=list(SCHEMES))
     cv.add_argument("--meshes", "--nodes-list", dest="meshes", nargs="+", type=int, default=[25, 50, 100, 200])
-    cv.add_argument("--nodes", nargs="*", action=_NodesRefused, help=argparse.SUPPRESS)
+    cv.add_argument("--nodes", nargs="*", action=_NodesRefused, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     cv.add_argument("--replay-tol", type=float, default=1e-4)
     cv.add_argument("--out", default="out/convergence", metavar="DIR", help="folder of the table and JSON")
     cv.set_defaults(handler=_convergence)
@@ -228,7 +229,9 @@ def _convergence(args: argparse.Namespace) -> int:
     spec = _spec(args, [model])
     out = Path(args.out)
     check_outputs(
-        {f"--out ({name})": out / name for name in ("convergence.csv", "convergence.json")}, folders={"--out": out}
+        {f"--out ({name})": out / name for name in ("convergence.csv", "convergence.json")},
+        figures={"--out (convergence.png)": out / "convergence.png"},
+        folders={"--out": out},
     )
     res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
     _print_table(res["rows"], CONVERGENCE_COLUMNS)
@@ -240,6 +243,8 @@ def _convergence(args: argparse.Namespace) -> int:
         )
     write_table(out / "convergence.csv", CONVERGENCE_COLUMNS, res["rows"])
     write_study_json(out / "convergence.json", res)
+    plot_convergence(res, out / "convergence.png", spec)
+    print(f"wrote {out}/convergence.csv, convergence.json, convergence.png")
     return 0
 
 
@@ -303,7 +308,7 @@ def _sweep(args: argparse.Namespace) -> int:
         raise CliFailure(str(exc)) from None
     names = [n for n, _ in varies]
     _print_table(rows, (*names, *SWEEP_SHOWN))
-    plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label)
+    plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label, spec, model)
     failed = sum(not r.get("success") for r in rows)
     print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png; {len(rows) - failed}/{len(rows)} points converged")
     errors = point_errors(rows)

@@ -15,6 +15,7 @@ from ocp import IpoptSettings, Solution, SolveFailed, replay, solve
 from ..export import FORMATS, export_solution, solution_columns
 from ..files import write_columns, write_json
 from ..motion_data import read_motion
+from ..plots.style import DEGREES_HELP
 from ..plots.tracking import plot_tracking
 from ..summary import solution_summary
 from ..track import (
@@ -65,6 +66,7 @@ def register(subparsers: Any) -> None:
     tp.add_argument("--sto", metavar="FILE", help="write the solution as an OpenSim storage file")
     tp.add_argument("--plot", metavar="FILE", help="write a PNG of the data, fit, replay, excitation, residual")
     tp.add_argument("--quiet", action="store_true", help="silence IPOPT's iteration log")
+    tp.add_argument("--plot-degrees", action="store_true", help=DEGREES_HELP)
     tp.set_defaults(handler=_track)
     ep = subparsers.add_parser("export", help="write a saved solution as an OpenSim storage file or CSV")
     ep.add_argument("file", help="a solution saved with --save (.npz)")
@@ -143,7 +145,7 @@ def _track(args: argparse.Namespace) -> int:
     if args.sto:
         export_solution(solution, args.sto, "sto")
     if args.plot:
-        plot_tracking(solution, report, motion.t, motion.phi, args.plot)
+        plot_tracking(solution, report, motion.t, motion.phi, args.plot, degrees=args.plot_degrees)
         print(f"  plot {args.plot}")
     return 0
 

@@ -13,14 +13,22 @@ from ..summary import solution_row
 from .spec import StudySpec, solve_spec
 
 
+def objective_errors(rows: list[dict[str, Any]]) -> list[float]:
+    """``e_i = |objective_i − objective_finest|`` of every converged row but the last (the finest mesh, which
+    stands in for the exact value); what :func:`observed_orders` and the convergence figure use."""
+    if not rows:
+        return []
+    ref = rows[-1]["objective"]
+    return [abs(r["objective"] - ref) for r in rows[:-1]]
+
+
 def observed_orders(rows: list[dict[str, Any]]) -> list[float | None]:
-    """``log(e_i/e_{i+1})/log(N_{i+1}/N_i)`` with ``e_i = |objective_i − objective_finest|`` over converged rows
-    (the finest mesh stands in for the exact value); empty with fewer than three rows."""
+    """``log(e_i/e_{i+1})/log(N_{i+1}/N_i)`` with ``e_i`` of :func:`objective_errors` over converged rows;
+    empty with fewer than three rows."""
     orders: list[float | None] = []
     if len(rows) < 3:
         return orders
-    ref = rows[-1]["objective"]
-    errs = [abs(r["objective"] - ref) for r in rows[:-1]]
+    errs = objective_errors(rows)
     for i in range(len(errs) - 1):
         ratio = rows[i + 1]["nodes"] / rows[i]["nodes"]
         if errs[i] > 0 and errs[i + 1] > 0:
