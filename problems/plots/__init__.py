@@ -1,5 +1,7 @@
-"""Every figure: simulated trajectories, optimal solutions, sweeps and the thesis' Chapter VII figures.
+"""Every figure: simulated trajectories, optimal solutions, sweeps, mesh convergence and the thesis' Chapter VII
+figures.
 
-Figures are matplotlib ``Figure`` objects (no pyplot state, no GUI backend) in the style of :mod:`.style`, saved by
-:func:`.save.save_figure`.
+Each figure has a ``..._figure`` function that returns a matplotlib ``Figure`` (no pyplot state, no GUI backend; the
+tests inspect it) and a ``plot_...`` function that writes it with :func:`.save.save_figure`. The style, the
+titles (problem, model, mesh and result), the units and the ``--degrees`` conversion are in :mod:`.style`.
 """

@@ -52,7 +52,7 @@ def convergence_title(result: dict[str, Any], problem: str, degree: int) -> str:
     )
 
 
-def plot_convergence(result: dict[str, Any], path: str | Path, spec: StudySpec | None = None) -> Path:
+def convergence_figure(result: dict[str, Any], spec: StudySpec | None = None) -> Figure:
     """Left: ``|objective(N) − objective(N_finest)|`` per scheme (:func:`~problems.studies.convergence.
     objective_errors`), with its observed orders in the legend; right: the replay's ``|φ_replay(T) − φ_opt(T)|``
     with the replay tolerance; failed meshes as crosses on the axis. ``spec`` names the problem and LGR degree."""
@@ -97,4 +97,9 @@ def plot_convergence(result: dict[str, Any], path: str | Path, spec: StudySpec |
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
     fig.suptitle(convergence_title(result, problem, degree), fontsize=10)
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_convergence(result: dict[str, Any], path: str | Path, spec: StudySpec | None = None) -> Path:
+    """:func:`convergence_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(convergence_figure(result, spec), path)

@@ -97,7 +97,7 @@ def _replay_error(ax: Axes, solution: Solution, report: ReplayReport, degrees: b
     ax.legend(fontsize=8, loc="lower right")
 
 
-def plot_solution(solution: Solution, report: ReplayReport | None, path: str | Path, degrees: bool = False) -> Path:
+def solution_figure(solution: Solution, report: ReplayReport | None, degrees: bool = False) -> Figure:
     """φ, φ̇, n and a, Ft and the replay error over time; the replay (exact model) drawn over the optimum; the
     inputs' switch times marked; angles in degrees with ``degrees``."""
     t = solution.dense_times()
@@ -130,7 +130,12 @@ def plot_solution(solution: Solution, report: ReplayReport | None, path: str | P
     switched = f"; dotted: n crosses {SWITCH_LEVEL:g}" if switches else ""
     ax.set_xlabel(f"t [s]   (ticks: the {solution.n_intervals} mesh intervals{switched})")
     ax.grid(alpha=GRID_ALPHA)
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_solution(solution: Solution, report: ReplayReport | None, path: str | Path, degrees: bool = False) -> Path:
+    """:func:`solution_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(solution_figure(solution, report, degrees), path)
 
 
 def _display_label(label_: str, sol: Solution) -> str:
@@ -149,9 +154,9 @@ def comparison_title(solutions: Sequence[tuple[str, Solution]]) -> str:
     return f"{problem} on {count}, {mesh}"
 
 
-def plot_comparison(
-    solutions: Sequence[tuple[str, Solution]], path: str | Path, degrees: bool = False, title: str | None = None
-) -> Path:
+def comparison_figure(
+    solutions: Sequence[tuple[str, Solution]], degrees: bool = False, title: str | None = None
+) -> Figure:
     """Several optimal trajectories overlaid, each model in its own style (:data:`~.style.MODEL_STYLES`): φ, n (and
     the antagonist's n_h, thin), Ft over time and the phase portrait φ̇ vs φ; one legend with each model's result."""
     fig = Figure(figsize=(11, 8.5), layout="constrained")
@@ -190,10 +195,17 @@ def plot_comparison(
         ax.grid(alpha=GRID_ALPHA)
     fig.suptitle(comparison_title(solutions) if title is None else title, fontsize=11)
     fig.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize=9)
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_states_and_inputs(solution: Solution, report: ReplayReport | None, path: str | Path) -> Path:
+def plot_comparison(
+    solutions: Sequence[tuple[str, Solution]], path: str | Path, degrees: bool = False, title: str | None = None
+) -> Path:
+    """:func:`comparison_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(comparison_figure(solutions, degrees, title), path)
+
+
+def states_and_inputs_figure(solution: Solution, report: ReplayReport | None) -> Figure:
     """Any model's solution: one panel per state (the optimum, and its replay on the exact model drawn over it)
     and one panel of every input, with units from the model."""
     model = solution.model
@@ -217,4 +229,9 @@ def plot_states_and_inputs(solution: Solution, report: ReplayReport | None, path
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=GRID_ALPHA)
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_states_and_inputs(solution: Solution, report: ReplayReport | None, path: str | Path) -> Path:
+    """:func:`states_and_inputs_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(states_and_inputs_figure(solution, report), path)

@@ -84,14 +84,13 @@ def _draw_parameter(ax: Axes, rows: Sequence[dict[str, Any]], name: str, others:
     ax.legend(fontsize=8)
 
 
-def plot_sweep(
+def sweep_figure(
     rows: Sequence[dict[str, Any]],
     names: Sequence[str],
-    path: str | Path,
     y_label: str,
     spec: StudySpec | None = None,
     model: str | None = None,
-) -> Path:
+) -> Figure:
     """The objective against each varied parameter (other parameters at their first value), on a log axis when
     the values span more than a decade; failed points as labelled crosses on the axis, never as values.
 
@@ -107,4 +106,16 @@ def plot_sweep(
         fig.suptitle(sweep_title(spec, model, rows, names), fontsize=10)
     for ax, name in zip(axes[0], names, strict=True):
         _draw_parameter(ax, rows, name, [n for n in names if n != name], y_label)
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_sweep(
+    rows: Sequence[dict[str, Any]],
+    names: Sequence[str],
+    path: str | Path,
+    y_label: str,
+    spec: StudySpec | None = None,
+    model: str | None = None,
+) -> Path:
+    """:func:`sweep_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(sweep_figure(rows, names, y_label, spec, model), path)

@@ -8,7 +8,7 @@ from pathlib import Path
 from dynamics import Trajectory
 
 from ..thesis.runs import RUNS, ThesisRun
-from .style import label
+from .style import cli_name, label
 from .trajectories import Panel, plot_panels
 
 FIGURES = (
@@ -23,7 +23,7 @@ FIGURES = (
 
 
 def _label(run: ThesisRun) -> str:
-    return f"{run.number} ({run.model_name.replace('_', ' ')})"
+    return f"{run.number} ({cli_name(run.model_name)})"
 
 
 def thesis_figures(trajs: Mapping[int, Trajectory], out_dir: Path) -> list[Path]:

@@ -25,14 +25,13 @@ def tracking_title(solution: Solution, t_data: np.ndarray, phi_data: np.ndarray,
     return f"{solution_title(solution, result)}\n{solve_record(solution)}"
 
 
-def plot_tracking(
+def tracking_figure(
     solution: Solution,
     report: ReplayReport | None,
     t_data: np.ndarray,
     phi_data: np.ndarray,
-    path: str | Path,
     degrees: bool = False,
-) -> Path:
+) -> Figure:
     """φ: data points, fit (optimum) and replay (exact model); n(t) and a(t) (and the hamstrings'), the replayed
     activations dashed; the residuals fit − data and replay − data at the samples; angles in degrees with
     ``degrees``."""
@@ -60,4 +59,16 @@ def plot_tracking(
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=GRID_ALPHA)
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_tracking(
+    solution: Solution,
+    report: ReplayReport | None,
+    t_data: np.ndarray,
+    phi_data: np.ndarray,
+    path: str | Path,
+    degrees: bool = False,
+) -> Path:
+    """:func:`tracking_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(tracking_figure(solution, report, t_data, phi_data, degrees), path)

@@ -54,13 +54,12 @@ def draw(ax: Axes, panel: Panel) -> None:
         ax.legend(fontsize=7)
 
 
-def plot_panels(
+def panels_figure(
     panels: Sequence[Panel],
-    path: str | os.PathLike[str],
     title: str = "",
     columns: int = 2,
     inputs: Trajectory | None = None,
-) -> Path:
+) -> Figure:
     """A grid of panels, ``columns`` wide, and with ``inputs`` a last panel of that trajectory's inputs."""
     count = len(panels) + (inputs is not None)
     rows = -(-count // columns)
@@ -75,7 +74,18 @@ def plot_panels(
         ax.set_visible(False)
     if title:
         fig.suptitle(title, fontsize=10)
-    return save_figure(fig, path, dpi=PANEL_DPI)
+    return fig
+
+
+def plot_panels(
+    panels: Sequence[Panel],
+    path: str | os.PathLike[str],
+    title: str = "",
+    columns: int = 2,
+    inputs: Trajectory | None = None,
+) -> Path:
+    """:func:`panels_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(panels_figure(panels, title, columns, inputs), path, dpi=PANEL_DPI)
 
 
 def draw_inputs(ax: Axes, traj: Trajectory) -> None:
@@ -120,6 +130,24 @@ def simulation_title(traj: Trajectory, how: str = "", run: int | None = None) ->
     return f"{head}: {setup}\n{result}"
 
 
+def trajectory_figure(
+    traj: Trajectory,
+    names: Sequence[str] | None = None,
+    title: str = "",
+    t_max: float | None = None,
+    degrees: bool = False,
+) -> Figure:
+    """Each state (default; plus the tendon forces that are outputs) over time up to ``t_max``, one panel each,
+    and a panel of every input; angles in degrees with ``degrees``; ``title`` default :func:`simulation_title`."""
+    model = traj.model
+    if names is None:
+        forces = [f for f in ("Ft", "Ft_h") if f in model.output_names and f not in traj.states]
+        names = [*model.state_names, *forces]
+    curves = [(model.name, traj)]
+    panels = [Panel(label(name, degrees, model.unit(name)), curves, name, t_max, degrees) for name in names]
+    return panels_figure(panels, title or simulation_title(traj), inputs=traj)
+
+
 def plot_trajectory(
     traj: Trajectory,
     path: str | os.PathLike[str],
@@ -128,12 +156,5 @@ def plot_trajectory(
     t_max: float | None = None,
     degrees: bool = False,
 ) -> Path:
-    """Each state (default; plus the tendon forces that are outputs) over time up to ``t_max``, one panel each,
-    and a panel of every input; angles in degrees with ``degrees``; ``title`` default :func:`simulation_title`."""
-    model = traj.model
-    if names is None:
-        forces = [f for f in ("Ft", "Ft_h") if f in model.output_names and f not in traj.states]
-        names = [*model.state_names, *forces]
-    curves = [(model.name, traj)]
-    panels = [Panel(label(name, degrees), curves, name, t_max, degrees) for name in names]
-    return plot_panels(panels, path, title or simulation_title(traj), inputs=traj)
+    """:func:`trajectory_figure` written at ``path`` (its extension names the format)."""
+    return save_figure(trajectory_figure(traj, names, title, t_max, degrees), path, dpi=PANEL_DPI)
