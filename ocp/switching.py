@@ -38,6 +38,10 @@ MIN_ARC = 3
 HYPEREXTENSION = 1e-7
 """How far [rad] below 0 the exact model's limit state may go on the shooting's path (its integration noise)."""
 
+ROOT_TOLERANCE = 1e-9
+"""Terminal residuals (in units of each state's scale) below which the root counts as found even when MINPACK
+reports no progress: it is then at the simulations' noise (rtol 1e-10)."""
+
 WINDOW_SHARE = 0.02
 """A switch window may span at most this share of the final time."""
 
@@ -254,6 +258,10 @@ def shoot_switches(
     if problem.terminal and len(problem.terminal) == z0.size:
         # as many unknowns as terminal conditions (one switch and a free T, the minimum-time case): a root
         res = root(terminal, z0 / scale, method="hybr", options={"xtol": 1e-12})
+        residual = float(np.max(np.abs(terminal(np.asarray(res.x)))))
+        if not res.success and residual < ROOT_TOLERANCE:
+            # MINPACK's step test fails at the integrator's noise level although the equations hold
+            res.success, res.message = True, f"terminal residuals {residual:.1e} of their scales"
         if res.success and float(np.min(path(np.asarray(res.x)))) < -HYPEREXTENSION:
             res.success, res.message = False, "the exact model's path goes past the limit state"
     else:
