@@ -34,7 +34,10 @@ class IpoptSettings:
     tol: float = 1e-8
     max_iter: int = 3000
     print_level: int = 5
-    """IPOPT's log: 0 silent, 5 one line per iteration."""
+    """IPOPT's log on ``sys.stdout``: 0 silent, 5 (the default for library callers, as in IPOPT itself) one line
+    per iteration, each stage's log after a header line naming the stage (``ocp.solve.stage_header``). Silence a
+    solve with ``CollocationOptions(ipopt=IpoptSettings(print_level=0))``; ``kneeocp`` runs at 0 unless
+    ``--verbose``."""
     linear_solver: str = "mumps"
     mumps_pivot_order: int = 0
     """MUMPS' fill-reducing ordering (its ICNTL(7); used only with ``linear_solver="mumps"``): 0 AMD, 2 AMF,

@@ -7,6 +7,7 @@ IPOPT solve becomes a :class:`~ocp.solution.Stage` of the returned solution.
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -24,6 +25,63 @@ from .problem import OcpProblem
 from .solution import Solution, SolveFailed, Stage
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+STAGE_ROLES = {
+    "solve": "solve",
+    "coarse": "coarse mesh of the continuation",
+    "fine": "fine mesh, warm-started from the coarse one",
+    "direct": "fine mesh solved directly from the guess",
+    "guard": "guard re-solve with phi >= 0 backed off",
+}
+"""Each :class:`~ocp.solution.Stage` role in words (the labels of IPOPT's logs and of the CLI's stage lines)."""
+
+
+def stage_label(role: str, n_intervals: int) -> str:
+    """A stage in words: ``guard re-solve with phi >= 0 backed off, N=100``."""
+    return f"{STAGE_ROLES.get(role, role)}, N={n_intervals}"
+
+
+_NUMBER = r"(?:np\.float64\()?(-?[0-9.eE+-]+)\)?"
+_BURST = re.compile(rf"Burst\(t_on={_NUMBER}, t_off={_NUMBER}, level={_NUMBER}\)")
+_ARRAY = r"array\(\[([^\]]*)\]\)"
+_PIECEWISE = re.compile(rf"PiecewiseConstant\(t={_ARRAY}, values={_ARRAY}\)")
+
+
+def _g(text: str) -> str:
+    return f"{float(text):g}"
+
+
+def _burst(match: re.Match[str]) -> str:
+    t_on, t_off, level = match.groups()
+    return f"burst n = {_g(level)} on [{_g(t_on)}, {_g(t_off)}] s"
+
+
+def _piecewise(match: re.Match[str]) -> str:
+    t = [float(v) for v in match.group(1).replace(",", " ").split()]
+    v = [float(x) for x in match.group(2).replace(",", " ").split()]
+    if len(t) != len(v) + 1:
+        return " ".join(match.group(0).split())
+    parts = [f"{value:.3g} on [{a:g}, {b:g}) s" for a, b, value in zip(t[:-1], t[1:], v, strict=True)]
+    return "n = " + ", ".join(parts)
+
+
+def plain_guess(text: str) -> str:
+    """A guess' description (``Stage.started_from``, ``Solution.guess``) without Python reprs, for logs and
+    reports: ``simulation: Burst(t_on=0.0, t_off=0.2, level=1.0)`` reads ``simulation: burst n = 1 on [0, 0.2] s``,
+    a ``PiecewiseConstant`` lists its levels and intervals."""
+    text = " ".join(str(text).split())
+    text = _BURST.sub(_burst, text)
+    text = _PIECEWISE.sub(_piecewise, text)
+    text = re.sub(r"\{'(\w+)': (.*)\}", r"\1: \2", text)
+    return re.sub(r"np\.float64\(([^)]*)\)", r"\1", text)
+
+
+def stage_header(role: str, n_intervals: int, started_from: str) -> str:
+    """The line printed before IPOPT's log of one stage (``print_level > 0``), so each of the several logs of
+    one solve says which stage it is: ``--- IPOPT: guard re-solve with phi >= 0 backed off, N=100 ---``."""
+    start = f", from {plain_guess(started_from)}" if started_from and role in ("solve", "coarse", "direct") else ""
+    return f"--- IPOPT: {stage_label(role, n_intervals)}{start} ---"
+
 
 HINTS = {
     "Infeasible_Problem_Detected": (
@@ -70,6 +128,10 @@ def solve(problem: OcpProblem, options: CollocationOptions | None = None, guess:
     is off, the control is then replayed on the exact model and, if that replay goes past full extension,
     re-solved with ``φ ≥ 0`` backed off (:mod:`ocp.backoff`). The reported iterations and IPOPT seconds are those
     of every stage run, failed ones included.
+
+    IPOPT's log: by default (``IpoptSettings.print_level = 5``) every stage prints IPOPT's iteration log on
+    ``sys.stdout``, each after a header line naming its stage (:func:`stage_header`); to solve silently, pass
+    ``CollocationOptions(ipopt=IpoptSettings(print_level=0))``. Nothing else is printed.
     """
     options = options or CollocationOptions()
     solution = solve_by_continuation(problem, options, as_guess(guess))
@@ -254,6 +316,8 @@ def solve_on_mesh(
                 f"{trans.lbx.size} variables and {trans.lbg.size} constraints"
             )
         duals = {"lam_x0": lam_x, "lam_g0": lam_g}
+    if options.ipopt.print_level > 0:  # IPOPT's log follows on stdout: say which stage it belongs to
+        print(stage_header(role, options.n_intervals, g0.source), flush=True)
     res = solver(x0=w0, lbx=trans.lbx, ubx=trans.ubx, lbg=trans.lbg, ubg=trans.ubg, **duals)
     wall = time.perf_counter() - t0
     stats = solver.stats()

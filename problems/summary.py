@@ -11,6 +11,34 @@ from ocp.solution import Solution
 
 from .settings import effort_integral, effort_weight
 
+COLUMN_UNITS = {
+    "final_time": "s",
+    "peak_tendon_force": "N",
+    "solve_seconds": "s",
+    "wall_seconds": "s",
+    "phi_backoff": "rad",
+    "replay_final_angle": "rad",
+    "replay_final_angle_error": "rad",
+    "replay_min_angle": "rad",
+    "nodes": "intervals",
+}
+"""The unit of each study-table column that has one (the printed tables show it in the header: ``final_time [s]``;
+``objective``'s depends on the problem, :func:`objective_unit`)."""
+
+
+def objective_unit(problem: str, variant: str = "") -> str:
+    """The objective's unit: ``T`` [s] for min-time, ``Ft`` [N] for max-force peak/extension, [N*s] for impulse."""
+    if problem == "min-time":
+        return "s"
+    return "N*s" if variant == "impulse" else "N"
+
+
+def column_header(name: str, units: dict[str, str]) -> str:
+    """A printed table's header cell: the column name and its unit, ``final_time [s]`` (unitless: the name)."""
+    unit = units.get(name)
+    return f"{name} [{unit}]" if unit and unit != "-" else name
+
+
 REPLAY_COLUMNS = ("phi_backoff", "replay_final_angle", "replay_final_angle_error", "replay_min_angle")
 """The guard's back-off and the replay's figures, the last columns of every study table (see :func:`study_row`)."""
 

@@ -311,7 +311,8 @@ def test_item8_points_failed_outside_the_solver_exit_1(tmp_path, capsys, monkeyp
     monkeypatch.setattr("problems.cli.studies.run_sweep", crashed)
     monkeypatch.setattr("problems.cli.studies.plot_sweep", lambda *a: None)
     assert main([*SWEEP, "--vary", "Bm=0:0:1", "--out", str(tmp_path)]) == 1
-    assert "1 point(s) failed for a reason that is not the solver, first RuntimeError: boom" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "1 point(s) failed for a reason that is not the solver, first at Bm=0: failed: boom (RuntimeError)" in err
 
 
 def test_item8_exit_codes_are_documented_in_the_sweep_help(capsys):

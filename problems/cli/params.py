@@ -30,9 +30,20 @@ def register(subparsers: Any) -> None:
         description="List every model parameter (the names --set takes) with its value, unit, meaning and thesis "
         "source; with --model, whether that model's equations use it.",
     )
-    pp.add_argument("--model", choices=MODEL_CHOICES, default=None, help="say whether this model uses each parameter")
+    pp.add_argument(
+        "--model",
+        choices=MODEL_CHOICES,
+        default=None,
+        help="say whether this model uses each parameter; default: no model column",
+    )
     pp.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)
-    pp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="show values after changes")
+    pp.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="show the values after these changes (SI units); repeatable; default: the thesis values",
+    )
     pp.set_defaults(handler=run_params)
 
 

@@ -14,10 +14,22 @@ from .solution_report import finish
 
 def register(subparsers: Any) -> None:
     """Add ``replay`` to the ``kneeocp`` parser."""
-    rp = subparsers.add_parser("replay", help="replay a saved solution on the exact model")
-    rp.add_argument("file")
-    rp.add_argument("--json", metavar="FILE")
-    rp.add_argument("--plot", metavar="FILE")
+    rp = subparsers.add_parser(
+        "replay",
+        help="replay a saved solution on the exact model",
+        description="Integrate a saved solution's excitation (kneeocp solve --save) on the exact, unsmoothed model "
+        "and report it as solve does: the answer, how far the replay strays from the optimiser's trajectory, and "
+        "whether it meets the terminal conditions (the verdict, last line); --json and --plot write the summary and "
+        "a figure.",
+    )
+    rp.add_argument("file", help="a solution saved with kneeocp solve --save (.npz)")
+    rp.add_argument("--json", metavar="FILE", help="write the summary as JSON; default: not written")
+    rp.add_argument(
+        "--plot", metavar="FILE", help="write a figure of the solution and its replay (.png, .pdf, .svg); default: none"
+    )
+    rp.add_argument(
+        "--quiet", action="store_true", help="print only the answer (first line) and the verdict (last line)"
+    )
     rp.set_defaults(handler=_replay)
 
 

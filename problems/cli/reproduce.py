@@ -11,7 +11,12 @@ from .outputs import check_outputs
 
 def register(subparsers: Any) -> None:
     """Add ``reproduce`` to the ``kneeocp`` parser."""
-    rp = subparsers.add_parser("reproduce", help="simulate the thesis' Chapter VII runs and compare with its tables")
+    rp = subparsers.add_parser(
+        "reproduce",
+        help="simulate the thesis' Chapter VII runs and compare with its tables",
+        description="Simulate every run of the thesis' Chapter VII and compare each with its table (final angle, "
+        "times, peaks) within the thesis' own error bars; writes one figure per run and the results as JSON.",
+    )
     rp.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR", help=f"figures and JSON (default {DEFAULT_OUT})")
     rp.add_argument("--no-figures", action="store_true", help="print the tables only")
     rp.set_defaults(handler=run_reproduce)

@@ -25,6 +25,7 @@ from .arguments import (
     parse_sets,
 )
 from .errors import CliError
+from .formatting import DefaultsFormatter
 from .outputs import check_outputs
 from .solve_options import ANTAGONIST_HELP
 
@@ -41,13 +42,19 @@ def register(subparsers: Any) -> None:
     sp = subparsers.add_parser(
         "simulate",
         help="simulate one model under a neural burst or passively",
+        formatter_class=DefaultsFormatter,
         description=(
             "Simulate a knee model. Without --run: a burst n = 1 on [0, 0.2] s from rest hanging. --burst starts "
             "from rest hanging (phi = pi/2), --passive from full extension (phi = 0, lm = l0 - lts); --initial "
             "then overrides single states."
         ),
     )
-    sp.add_argument("--model", metavar=MODEL_METAVAR, help="model (default: the run's with --run)")
+    sp.add_argument(
+        "--model",
+        metavar=MODEL_METAVAR,
+        help="knee model: complete, simplified-complete, reduced or minimal (docs/model.md); default: the run's "
+        "with --run",
+    )
     sp.add_argument(
         "--antagonist", action="store_true", help=ANTAGONIST_HELP + "; silent (n_h = 0) unless --antagonist-burst"
     )
@@ -58,9 +65,21 @@ def register(subparsers: Any) -> None:
         metavar=("T1", "T2"),
         help="n_h = 1 on [T1, T2] s (needs --antagonist); default none",
     )
-    sp.add_argument("--run", type=int, metavar="N", help="set up thesis Chapter VII run N (1-24, 25, 26, 28-31)")
+    sp.add_argument(
+        "--run",
+        type=int,
+        metavar="N",
+        help="set up thesis Chapter VII run N (1-24, 25, 26, 28-31: model, parameters, input, start) and compare "
+        "with its table; default: no run",
+    )
     how = sp.add_mutually_exclusive_group()
-    how.add_argument("--burst", nargs=2, type=float, metavar=("T1", "T2"), help="n = 1 on [T1, T2] s, from rest")
+    how.add_argument(
+        "--burst",
+        nargs=2,
+        type=float,
+        metavar=("T1", "T2"),
+        help="n = 1 on [T1, T2] s, from rest hanging; default 0 0.2 without --run",
+    )
     how.add_argument("--passive", action="store_true", help="no neural input, from full extension")
     sp.add_argument(
         "--t-final",
@@ -76,14 +95,35 @@ def register(subparsers: Any) -> None:
         help="work budget: right-hand-side evaluations of the scipy integrators (also cvodes' fallback) before the "
         f"simulation gives up with exit status 1 (default {MAX_EVALUATIONS})",
     )
-    sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
-    sp.add_argument("--initial", action="append", default=[], metavar="STATE=VALUE", help="initial state override")
     sp.add_argument(
-        "--method", choices=METHODS, help=f"integrator (default: the run's with --run, else {DEFAULT_METHOD})"
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a model parameter, in its SI unit (see kneeocp params); repeatable; default: the thesis values "
+        "(or the run's)",
     )
-    sp.add_argument("--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON")
-    sp.add_argument("--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]')")
-    sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time")
+    sp.add_argument(
+        "--initial",
+        action="append",
+        default=[],
+        metavar="STATE=VALUE",
+        help="override one initial state, in its SI unit (phi [rad], phi_dot [rad/s], lm [m], ...); repeatable; "
+        "default: the start's own values",
+    )
+    sp.add_argument(
+        "--method",
+        choices=METHODS,
+        help="integrator: cvodes (SUNDIALS BDF through CasADi, the fastest), LSODA, BDF or Radau (scipy); "
+        f"default: the run's with --run, else {DEFAULT_METHOD}",
+    )
+    sp.add_argument(
+        "--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON; default: not written"
+    )
+    sp.add_argument(
+        "--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]'); default: not written"
+    )
+    sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time; default: not drawn")
     sp.set_defaults(handler=run_simulate)
 
 

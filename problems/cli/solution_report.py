@@ -6,21 +6,43 @@ import argparse
 import sys
 from typing import Any
 
-from ocp import Solution, SolveFailed, Stage, replay
+from ocp import Solution, SolveFailed, replay
 from ocp.multistart import MultiStartResult
 from ocp.replay import certify
 
 from ..files import write_json
 from ..plots.solutions import plot_solution
 from ..summary import solution_summary
+from .answer import (
+    GUARD_NOTE,
+    REPLAY_NOTE,
+    STATUS_NOTES,
+    answer_line,
+    eccentric_note,
+    plain_guess,
+    replay_warning,
+    stage_lines,
+    verdict_line,
+)
 
 
-def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] | None = None) -> int:
-    """Replay ``solution``, print its summary, and write ``--save``, ``--json`` and ``--plot`` when asked.
+def finish(
+    args: argparse.Namespace,
+    solution: Solution,
+    extra: dict[str, Any] | None = None,
+    multistart: MultiStartResult | None = None,
+) -> int:
+    """Replay ``solution``, print its report, and write ``--save``, ``--json`` and ``--plot`` when asked.
+
+    The report's first line is the answer in words (:func:`~problems.cli.answer.answer_line`), its last the
+    verdict (:func:`~problems.cli.answer.verdict_line`); between them the solver's record, the replay, each IPOPT
+    stage in one line and the notes that explain what may read as a worry. With ``--quiet`` only the first and
+    last lines are printed (warnings go to stderr).
 
     An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
-    *uncertified*: a line ``kneeocp: uncertified: ...`` on stderr, ``certified: false`` and the misses in the JSON,
-    exit status 1; the files asked for are still written, for inspection (docs/decisions.md#hostile-inputs)."""
+    *uncertified*: the verdict says so, a line ``kneeocp: uncertified: ...`` goes to stderr, the JSON has
+    ``certified: false`` and the misses, and the exit status is 1; the files asked for are still written, for
+    inspection (docs/decisions.md#hostile-inputs)."""
     report = replay(solution)
     summary = solution_summary(solution, report)
     misses = certify(report, solution.problem.terminal)
@@ -28,39 +50,31 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
     summary["certification"] = "; ".join(misses) if misses else "the replay meets the terminal conditions"
     if extra:
         summary.update(extra)
-    rs = summary["replay"]
-    print(
-        f"{summary['problem']} on {summary['model']}: {summary['status']} after {summary['iterations']} iterations "
-        f"in {summary['solve_seconds']:.2f} s (build {summary['build_seconds']:.2f} s)\n"
-        f"  objective {summary['objective']:.6g} ({summary['objective_description']}), "
-        f"T = {summary['final_time']:.6f} s, "
-        f"peak Ft {summary['peak_tendon_force']:.1f} N at {summary['t_peak_tendon_force']:.4f} s\n"
-        f"  constraint violation {summary['max_constraint_violation']:.1e}, min phi {summary['min_angle']:.2e} rad\n"
-        f"  replay (exact model): phi(T) {rs['final_angle']:.2e} rad (error {rs['final_angle_error']:.2e}), "
-        f"max |dphi| {rs['max_angle_error']:.2e} rad, rms {rs['rms_angle_error']:.2e} rad, "
-        f"min phi {rs['min_angle']:.2e} rad"
-    )
-    if summary["effort"] > 0 or getattr(args, "bound", None):
-        bounds = summary["bounds"].items()
-        shown = ", ".join(f"{n} in [{_side(lo, '-inf')}, {_side(hi, 'inf')}]" for n, (lo, hi) in bounds)
-        print(
-            f"  effort W = {summary['effort']:g}, integral of sum u^2 dt = {summary['effort_integral']:.6g} s; "
-            f"bounds: {shown or 'none'}"
-        )
-    if solution.phi_backoff > 0:
-        print(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
-    if len(solution.stages) > 1:
-        print("  stages: " + "; ".join(_stage_line(st) for st in solution.stages))
-    for note in solution.notes:
-        print(f"  warning: {note}")
+    quiet = bool(getattr(args, "quiet", False))
+    lines = _body(args, solution, summary, multistart)
+    warnings = _warnings(solution, summary)
+    print(answer_line(solution, summary))
+    if not quiet:
+        for line in lines:
+            print(line)
+        for warning in warnings:
+            print(f"  warning: {warning}")
+    else:
+        for warning in warnings:
+            print(f"kneeocp: warning: {warning}", file=sys.stderr)
     if args.save:
         solution.save(args.save)
-        print(f"  saved {args.save}")
+        if not quiet:
+            print(f"  saved {args.save}")
     if args.json:
         write_json(args.json, summary)
+        if not quiet:
+            print(f"  wrote {args.json}")
     if args.plot:
         plot_solution(solution, report, args.plot)
-        print(f"  plot {args.plot}")
+        if not quiet:
+            print(f"  plot {args.plot}")
+    print(verdict_line(misses))
     if misses:
         print(
             f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}", file=sys.stderr
@@ -69,14 +83,53 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
     return 0
 
 
+def _body(
+    args: argparse.Namespace, solution: Solution, summary: dict[str, Any], multistart: MultiStartResult | None
+) -> list[str]:
+    """The report between the answer and the verdict (every number the summary printed before issue 15)."""
+    rs = summary["replay"]
+    lines = [] if multistart is None else [multistart_line(multistart)]
+    lines.append(
+        f"{summary['problem']} on {summary['model']}: {summary['status']} after {summary['iterations']} iterations "
+        f"in {summary['solve_seconds']:.2f} s (build {summary['build_seconds']:.2f} s)"
+    )
+    statuses = [summary["status"], *(st.status for st in solution.stages)]
+    lines += [f"  note: {STATUS_NOTES[s]}" for s in dict.fromkeys(statuses) if s in STATUS_NOTES]
+    lines += [
+        f"  objective {summary['objective']:.6g} ({summary['objective_description']}), "
+        f"T = {summary['final_time']:.6f} s, "
+        f"peak Ft {summary['peak_tendon_force']:.1f} N at {summary['t_peak_tendon_force']:.4f} s",
+        f"  constraint violation {summary['max_constraint_violation']:.1e}, min phi {summary['min_angle']:.2e} rad",
+        f"  replay (exact model): phi(T) {rs['final_angle']:.2e} rad (error {rs['final_angle_error']:.2e}), "
+        f"max |dphi| {rs['max_angle_error']:.2e} rad, rms {rs['rms_angle_error']:.2e} rad, "
+        f"min phi {rs['min_angle']:.2e} rad",
+        f"  note: {REPLAY_NOTE}",
+    ]
+    if summary["effort"] > 0 or getattr(args, "bound", None):
+        bounds = summary["bounds"].items()
+        shown = ", ".join(f"{n} in [{_side(lo, '-inf')}, {_side(hi, 'inf')}]" for n, (lo, hi) in bounds)
+        lines.append(
+            f"  effort W = {summary['effort']:g}, integral of sum u^2 dt = {summary['effort_integral']:.6g} s; "
+            f"bounds: {shown or 'none'}"
+        )
+    if solution.phi_backoff > 0:
+        lines.append(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
+        lines.append(f"  note: {GUARD_NOTE}")
+    lines += [f"  {line}" for line in stage_lines(solution)]
+    eccentric = eccentric_note(solution, summary["peak_tendon_force"])
+    if eccentric and solution.problem.name.startswith("max-force"):
+        lines.append(f"  note: {eccentric}")
+    return lines
+
+
+def _warnings(solution: Solution, summary: dict[str, Any]) -> list[str]:
+    """What went wrong without failing the solve: the guard's notes, a replay far from the optimiser."""
+    far = replay_warning(summary["replay"])
+    return [*solution.notes, *([far] if far else [])]
+
+
 def _side(value: float | None, none: str) -> str:
     return none if value is None else f"{value:g}"
-
-
-def _stage_line(stage: Stage) -> str:
-    """One IPOPT solve in a few words: ``fine N=200 (warm start ...): 45 it, Solve_Succeeded, kept``."""
-    kept = ", kept" if stage.kept else ""
-    return f"{stage.role} N={stage.n_intervals}: {stage.iterations} it, {stage.status}{kept}"
 
 
 def failed(exc: SolveFailed) -> int:
@@ -86,10 +139,18 @@ def failed(exc: SolveFailed) -> int:
 
 
 def report_multistart(result: MultiStartResult) -> dict[str, Any]:
-    """Print the multi-start's one line (starts converged, objective range, best guess); return its record."""
+    """The multi-start's record for the JSON (its line is :func:`multistart_line`)."""
+    return result.summary()
+
+
+def multistart_line(result: MultiStartResult) -> str:
+    """What the starts were: ``multi-start: 3/4 converged, objective ... to ...; best from ...``, or, for one
+    start, ``one start (no multi-start), from ...``; guesses in words (:func:`~problems.cli.answer.plain_guess`)."""
     ms = result.summary()
-    print(
-        f"multi-start: {ms['converged']}/{ms['starts']} converged, objective {ms['objective_min']:.6g} to "
-        f"{ms['objective_max']:.6g}; best from {result.best.guess}"
+    best = plain_guess(result.best.guess)
+    if ms["starts"] == 1:
+        return f"one start (no multi-start), from {best}"
+    return (
+        f"multi-start: {ms['converged']}/{ms['starts']} starts converged, objective {ms['objective_min']:.6g} to "
+        f"{ms['objective_max']:.6g}; best from {best}"
     )
-    return ms

@@ -18,6 +18,7 @@ from .solve_options import (
     check_starts,
     check_t_final,
     collocation_options,
+    ipopt_log,
     model_option,
     nodes_option,
     problem_settings,
@@ -26,20 +27,39 @@ from .solve_options import (
     solver_options,
     target_option,
     variant_options,
+    verbosity_options,
 )
 
 DEFAULT_MODEL = "complete"
 
 
 def _solve_parents() -> list[argparse.ArgumentParser]:
-    return [model_option(DEFAULT_MODEL), nodes_option(), scheme_option(), solver_options(), settings_options()]
+    return [
+        model_option(DEFAULT_MODEL),
+        nodes_option(),
+        scheme_option(),
+        solver_options(),
+        settings_options(),
+        verbosity_options(),
+    ]
 
 
 def _add_solve_only(p: argparse.ArgumentParser) -> None:
     """The options only ``solve`` takes: LGR degree, mesh, continuation, guard, IPOPT limits and the outputs."""
-    p.add_argument("--degree", type=int, default=3, help="LGR degree, 1-9 (collocation points per interval)")
-    p.add_argument("--grading", type=float, default=None, help="first/last interval length ratio (default per problem)")
-    p.add_argument("--uniform-mesh", action="store_true", help="equal intervals instead of a mesh adapted to the guess")
+    p.add_argument(
+        "--degree", type=int, default=3, help="LGR degree d, 1-9: collocation points per interval (dimensionless)"
+    )
+    p.add_argument(
+        "--grading",
+        type=float,
+        default=None,
+        metavar="RATIO",
+        help="graded mesh: the first/last interval's length over the middle one's (dimensionless); default per "
+        "problem (1, an adapted mesh, for min-time and impulse; 10 for max-force peak/extension)",
+    )
+    p.add_argument(
+        "--uniform-mesh", action="store_true", help="equal intervals instead of a mesh adapted to the guess' motion"
+    )
     p.add_argument(
         "--no-continuation", action="store_true", help="solve N >= 150 directly, not from a coarse N/4 solve"
     )
@@ -48,24 +68,49 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="keep the optimum even if its exact-model replay goes past extension (no phi >= 0 back-off)",
     )
-    p.add_argument("--max-iter", type=int, default=3000, help="IPOPT's iteration limit")
-    p.add_argument("--tol", type=float, default=1e-8, help="IPOPT's convergence tolerance (scaled NLP units)")
-    p.add_argument("--save", metavar="FILE", help="save the solution (.npz)")
-    p.add_argument("--json", metavar="FILE", help="write a JSON summary")
-    p.add_argument("--plot", metavar="FILE", help="write a figure of the optimum and its replay (.png, .pdf or .svg)")
-    p.add_argument("--quiet", action="store_true", help="silence IPOPT's iteration log")
+    p.add_argument("--max-iter", type=int, default=3000, help="IPOPT's limit, in iterations per stage")
+    p.add_argument(
+        "--tol",
+        type=float,
+        default=1e-8,
+        help="IPOPT's convergence tolerance, dimensionless (on the scaled NLP's optimality error)",
+    )
+    p.add_argument(
+        "--save", metavar="FILE", help="save the solution (.npz; kneeocp replay reads it); default: not saved"
+    )
+    p.add_argument("--json", metavar="FILE", help="write the summary as JSON; default: not written")
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help="write a figure of the optimum and its replay (.png, .pdf or .svg); default: not drawn",
+    )
 
 
 def register(subparsers: Any) -> None:
     """Add ``solve min-time`` and ``solve max-force`` to the ``kneeocp`` parser."""
-    sp = subparsers.add_parser("solve", help="solve an optimal control problem")
+    sp = subparsers.add_parser(
+        "solve",
+        help="solve an optimal control problem",
+        description="Solve an optimal control problem by direct collocation and IPOPT, replay the optimal excitation "
+        "on the exact model and report: the answer first, the verdict (certified or not) last.",
+    )
     problems = sp.add_subparsers(dest="problem", required=True)
     mt = problems.add_parser(
-        "min-time", help="minimum-time knee extension", parents=[*_solve_parents(), target_option()]
+        "min-time",
+        help="minimum-time knee extension",
+        description="The neural excitation n(t) in [0, 1] that extends the leg from rest hanging (phi = pi/2) to "
+        "full extension (phi = 0, or --target-angle) at rest in the shortest time T, never hyperextending.",
+        parents=[*_solve_parents(), target_option()],
     )
     _add_solve_only(mt)
     mt.set_defaults(handler=_solve_min_time)
-    mf = problems.add_parser("max-force", help="maximum tendon force", parents=[*_solve_parents(), variant_options()])
+    mf = problems.add_parser(
+        "max-force",
+        help="maximum tendon force",
+        description="The neural excitation n(t) in [0, 1] that produces the largest quadriceps tendon force Ft from "
+        "rest hanging, never hyperextending (--variant says which measure); solved from several guesses.",
+        parents=[*_solve_parents(), variant_options()],
+    )
     _add_solve_only(mf)
     mf.set_defaults(handler=_solve_max_force)
 
@@ -79,15 +124,18 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     names = getattr(args, "ignored_parameters", [])
     ignored = {"ignored_parameters": names} if names else {}
     try:
-        if starts == 1 and not entry.always_multistart:
-            return finish(args, solve(problem, options), ignored)
-        tries = guesses(entry, variant, starts, args.seed, problem)
-        result = solve_multistart(problem, options, tries)
+        with ipopt_log(args):
+            if starts == 1 and not entry.always_multistart:
+                solution = solve(problem, options)
+            else:
+                result = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
     except SolveFailed as exc:
         return failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    return finish(args, result.best, {"multistart": report_multistart(result), **ignored})
+    if starts == 1 and not entry.always_multistart:
+        return finish(args, solution, ignored)
+    return finish(args, result.best, {"multistart": report_multistart(result), **ignored}, multistart=result)
 
 
 def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:

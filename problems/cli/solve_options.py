@@ -9,8 +9,10 @@ too, called by every command that takes them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
-from collections.abc import Iterable
+import sys
+from collections.abc import Iterable, Iterator
 
 from dynamics import ANTAGONIST_SUFFIX, get_model
 from ocp import SCHEMES, AdaptedMesh, CollocationOptions, GradedMesh, IpoptSettings, UniformMesh, scheme_from_name
@@ -64,7 +66,14 @@ ANTAGONIST_HELP = (
 def model_option(default: str) -> argparse.ArgumentParser:
     """``--model``, one of ``dynamics.MODELS``, and ``--antagonist``."""
     p = _parent()
-    p.add_argument("--model", default=default, choices=MODEL_CHOICES, help=f"default {default}")
+    p.add_argument(
+        "--model",
+        default=default,
+        choices=MODEL_CHOICES,
+        help="knee model: complete (6 states, muscle mass and tendon force as states), simplified-complete (5 states, "
+        "tendon force from tendon length), reduced (4 states, no muscle mass), minimal (3 states, rigid tendon); "
+        f"docs/model.md; default {default}",
+    )
     p.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)
     return p
 
@@ -77,15 +86,33 @@ def with_antagonist(name: str, antagonist: bool) -> str:
 def problem_argument() -> argparse.ArgumentParser:
     """The positional problem of a study, one of :data:`problems.registry.PROBLEMS`."""
     p = _parent()
-    p.add_argument("problem", choices=tuple(PROBLEMS))
+    p.add_argument(
+        "problem",
+        choices=tuple(PROBLEMS),
+        help="min-time: shortest extension from hanging to phi = 0 at rest; max-force: largest tendon force",
+    )
     return p
 
 
 def variant_options() -> argparse.ArgumentParser:
     """``--variant`` and ``--t-final`` of max-force (checked by :func:`check_t_final`)."""
     p = _parent()
-    p.add_argument("--variant", default="peak", choices=VARIANTS, help="max-force variant")
-    p.add_argument("--t-final", type=float, default=None, help="upper bound of t_f (peak/extension) or horizon")
+    p.add_argument(
+        "--variant",
+        default="peak",
+        choices=VARIANTS,
+        help="max-force only: peak = the largest Ft(t_f) at a free final time t_f, the leg free to move either way; "
+        "extension = the same with the leg only extending (phi_dot <= 0); impulse = the largest integral of Ft dt "
+        "[N*s] over a fixed horizon",
+    )
+    p.add_argument(
+        "--t-final",
+        type=float,
+        default=None,
+        metavar="S",
+        help="max-force only, [s]: the upper bound of the free t_f (peak, extension; default 1 s) or the fixed "
+        "horizon (impulse; default 0.3 s)",
+    )
     return p
 
 
@@ -96,7 +123,7 @@ def nodes_option() -> argparse.ArgumentParser:
         "--nodes",
         type=nodes_int,
         default=DEFAULT_NODES,
-        help=f"mesh intervals N, 2 to {MAX_INTERVALS} (default %(default)s)",
+        help=f"mesh intervals N (the inputs are constant on each), 2 to {MAX_INTERVALS} (default %(default)s)",
     )
     return p
 
@@ -108,8 +135,8 @@ def scheme_option() -> argparse.ArgumentParser:
         "--scheme",
         default="lgr",
         choices=list(SCHEMES),
-        help="collocation scheme: lgr (Legendre-Gauss-Radau of --degree d, order 2d-1), hermite-simpson (order 4), "
-        "trapezoidal (order 2)",
+        help="collocation scheme, how the ODE is enforced on each interval: lgr (Legendre-Gauss-Radau with --degree "
+        "d points, order 2d-1), hermite-simpson (cubic states, order 4), trapezoidal (order 2)",
     )
     return p
 
@@ -123,7 +150,14 @@ def solver_options() -> argparse.ArgumentParser:
         choices=HESSIANS,
         help="IPOPT's Hessian: limited-memory (L-BFGS, faster here) or exact (CasADi's exact second derivatives)",
     )
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a model parameter, in its SI unit (kneeocp params lists names, units and values); repeatable; "
+        "default: the thesis values",
+    )
     p.add_argument(
         "--starts",
         type=int,
@@ -131,7 +165,9 @@ def solver_options() -> argparse.ArgumentParser:
         help="initial guesses to try (multi-start), keeping the best; default: the problem's own guesses "
         "(1 for min-time, the variant's bursts for max-force)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the random guesses (multi-start)")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the random guesses (multi-start beyond the problem's own guesses)"
+    )
     return p
 
 
@@ -153,9 +189,9 @@ def settings_options() -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         metavar="W",
-        help="add W * integral of the sum of the inputs squared dt to the objective (W in the objective's unit per "
-        "s: per s of T for min-time, N/s for max-force peak/extension); default 0 (off). A maximum becomes "
-        "-value + W*integral, minimised, and that is the objective reported",
+        help="add W * integral of the sum of the inputs squared dt to the objective; W in the objective's unit per "
+        "s (dimensionless s/s for min-time, N/s for max-force peak/extension, N for impulse); default 0 (off). A "
+        "maximum becomes -value + W*integral, minimised, and that is the objective reported",
     )
     return p
 
@@ -265,8 +301,44 @@ def collocation_options(args: argparse.Namespace, grading: float) -> Collocation
             continuation=not args.no_continuation,
             guard_hyperextension=not args.no_guard,
             ipopt=IpoptSettings(
-                hessian=args.hessian, tol=args.tol, max_iter=args.max_iter, print_level=0 if args.quiet else 5
+                hessian=args.hessian, tol=args.tol, max_iter=args.max_iter, print_level=print_level(args)
             ),
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
+
+
+VERBOSE_LEVEL = 5
+"""IPOPT's ``print_level`` under ``--verbose``: one log line per iteration (IPOPT's own default)."""
+
+
+def verbosity_options() -> argparse.ArgumentParser:
+    """``--verbose`` (IPOPT's full log, on stderr) and ``--quiet`` (only the answer and the verdict lines)."""
+    p = _parent()
+    group = p.add_mutually_exclusive_group()
+    group.add_argument(
+        "--verbose",
+        action="store_true",
+        help="print IPOPT's full iteration log of every stage on stderr, each after a header line naming the stage "
+        "(--- IPOPT: guard re-solve ..., N=100 ---); default: one line per stage in the report",
+    )
+    group.add_argument(
+        "--quiet", action="store_true", help="print only the answer (first line) and the verdict (last line)"
+    )
+    return p
+
+
+def print_level(args: argparse.Namespace) -> int:
+    """IPOPT's ``print_level``: :data:`VERBOSE_LEVEL` with ``--verbose``, else 0 (the report has a line per stage)."""
+    return VERBOSE_LEVEL if getattr(args, "verbose", False) else 0
+
+
+@contextlib.contextmanager
+def ipopt_log(args: argparse.Namespace) -> Iterator[None]:
+    """With ``--verbose``, IPOPT's log (CasADi prints it on ``sys.stdout``) goes to stderr, so stdout is the
+    report whose first line is the answer under every verbosity (docs/decisions.md#cli-output)."""
+    if getattr(args, "verbose", False):
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    else:
+        yield

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -19,9 +20,9 @@ from ..studies.compare import compare
 from ..studies.convergence import convergence
 from ..studies.grid import MAX_GRID_POINTS, grid, grid_size, parse_vary
 from ..studies.spec import StudySpec
-from ..studies.sweep import CONFIG, JOURNAL, point_errors, run_sweep
+from ..studies.sweep import CONFIG, JOURNAL, point_errors, run_sweep, status_words
 from ..studies.sweep_workers import SCHEDULER_TIMEOUT, SweepError
-from ..summary import REPLAY_COLUMNS
+from ..summary import COLUMN_UNITS, REPLAY_COLUMNS, column_header, objective_unit
 from .arguments import MODEL_CHOICES, ignored_sets, parse_sets
 from .errors import CliError, CliFailure
 from .formatting import RawDescriptionFormatter
@@ -107,39 +108,90 @@ def register(subparsers: Any) -> None:
     cp = subparsers.add_parser(
         "compare",
         help="one problem on every model, one table",
+        description="Solve one problem on each model with the same settings, replay each optimum on its exact "
+        "model, and print one table row per model (T, peak Ft, objective, iterations, replay). Writes "
+        "OUT/compare.csv (the table), OUT/compare.json (the settings and the rows) and OUT/compare.png (every "
+        "model's optimum in one figure).",
         parents=[*study, nodes_option(), solver_options(), scheme_option()],
     )
-    cp.add_argument("--models", nargs="+", choices=MODEL_CHOICES, default=list(MODEL_CHOICES))
+    cp.add_argument(
+        "--models",
+        nargs="+",
+        choices=MODEL_CHOICES,
+        default=list(MODEL_CHOICES),
+        help="the models to compare, in table order",
+    )
     cp.add_argument("--antagonist", action="store_true", help=ANTAGONIST_HELP)
     cp.add_argument("--out", default="out/compare", metavar="DIR", help="folder of the table, JSON and figure")
     cp.set_defaults(handler=_compare)
     cv = subparsers.add_parser(
         "convergence",
         help="objective and replay error against the mesh",
+        description="Solve one problem on one model for every scheme and mesh size, and print how the objective and "
+        "the replay's final-angle error change with the mesh: the observed order of each scheme and the smallest "
+        "mesh whose replay misses phi(T) by less than --replay-tol. Writes OUT/convergence.csv (the table) and "
+        "OUT/convergence.json (the rows, orders and smallest meshes).",
         parents=[*study, solver_options(), model_option(STUDY_MODEL)],
     )
-    cv.add_argument("--schemes", nargs="+", choices=SCHEMES, default=list(SCHEMES))
-    cv.add_argument("--meshes", "--nodes-list", dest="meshes", nargs="+", type=int, default=[25, 50, 100, 200])
+    cv.add_argument(
+        "--schemes",
+        nargs="+",
+        choices=SCHEMES,
+        default=list(SCHEMES),
+        help="collocation schemes to compare (see solve --scheme)",
+    )
+    cv.add_argument(
+        "--meshes",
+        "--nodes-list",
+        dest="meshes",
+        nargs="+",
+        type=int,
+        default=[25, 50, 100, 200],
+        metavar="N",
+        help="mesh sizes, in mesh intervals N",
+    )
     cv.add_argument("--nodes", nargs="*", action=_NodesRefused, help=argparse.SUPPRESS)
-    cv.add_argument("--replay-tol", type=float, default=1e-4)
+    cv.add_argument(
+        "--replay-tol",
+        type=float,
+        default=1e-4,
+        metavar="RAD",
+        help="[rad] the replay's |phi(T) error| a mesh must stay below to count as adequate",
+    )
     cv.add_argument("--out", default="out/convergence", metavar="DIR", help="folder of the table and JSON")
     cv.set_defaults(handler=_convergence)
     sw = subparsers.add_parser(
         "sweep",
         help="a parameter grid, warm-started, in parallel",
+        description="Solve one problem on one model at every point of a grid of parameter values (--vary, "
+        "repeatable: the grid is the product), each point warm-started from its neighbour, in parallel worker "
+        "processes or on a Dask cluster, and print one table row per point. Writes the files listed below.",
         parents=[*study, nodes_option(), solver_options(), model_option(STUDY_MODEL), scheme_option()],
         epilog=SWEEP_EPILOG,
         formatter_class=RawDescriptionFormatter,
     )
-    sw.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT")
+    sw.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="NAME=START:STOP:COUNT|NAME=v1,v2,...",
+        help="a parameter (a --set name, in its SI unit) and its values: START:STOP:COUNT for COUNT evenly spaced "
+        "values from START to STOP, or a list v1,v2,... (e.g. Bm=0,100,257.1; rho=inf,2); repeatable, the grid "
+        "is the product of all; required",
+    )
     sw.add_argument("--workers", type=int, default=2, help="local worker processes")
-    sw.add_argument("--scheduler", default=None, help="Dask scheduler address (needs pip install '.[cluster]')")
+    sw.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="Dask scheduler address, e.g. tcp://host:8786 (needs pip install '.[cluster]'); default: local processes",
+    )
     sw.add_argument(
         "--scheduler-timeout",
         type=float,
         default=SCHEDULER_TIMEOUT,
         metavar="S",
-        help=f"seconds for the scheduler to answer (default {SCHEDULER_TIMEOUT:g})",
+        help=f"[s] how long the scheduler may take to answer (default {SCHEDULER_TIMEOUT:g})",
     )
     sw.add_argument("--resume", action="store_true", help="skip the points already in OUT/points.jsonl")
     sw.add_argument("--overwrite", action="store_true", help="discard the points of an earlier sweep in OUT")
@@ -148,10 +200,10 @@ def register(subparsers: Any) -> None:
         type=int,
         default=MAX_GRID_POINTS,
         metavar="K",
-        help=f"largest grid allowed (default {MAX_GRID_POINTS})",
+        help=f"largest grid allowed, in points (default {MAX_GRID_POINTS})",
     )
     sw.add_argument("--out", default="out/sweep", metavar="DIR", help="folder of the journal, table and figure")
-    sw.add_argument("--no-progress", action="store_true")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sw.set_defaults(handler=_sweep)
 
 
@@ -196,12 +248,39 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _print_table(rows: list[dict[str, Any]], cols: tuple[str, ...]) -> None:
-    cells = [[_fmt(r.get(c)) for c in cols] for r in rows]
-    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(cols)]
-    print("  ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True)))
+def _units(spec: StudySpec, names: list[str] | tuple[str, ...] = ()) -> dict[str, str]:
+    """The unit of every column a study prints: :data:`~problems.summary.COLUMN_UNITS`, the objective's, and each
+    varied parameter's (``KneeParameters``' field metadata)."""
+    units = {f.name: f.metadata["unit"] for f in dataclasses.fields(KneeParameters) if f.name in names}
+    return {**COLUMN_UNITS, **units, "objective": objective_unit(spec.problem, spec.variant)}
+
+
+def _cell(row: dict[str, Any], col: str) -> str:
+    """A printed table's cell; a failed row's status reads ``failed`` (its reason is listed under the table)."""
+    if col == "status" and row.get("success") is False:
+        return "failed"
+    return _fmt(row.get(col))
+
+
+def _print_table(rows: list[dict[str, Any]], cols: tuple[str, ...], units: dict[str, str]) -> None:
+    """A table with its units in the header (``final_time [s]``), then each failed row's reason in words."""
+    heads = [column_header(c, units) for c in cols]
+    cells = [[_cell(r, c) for c in cols] for r in rows]
+    widths = [max(len(h), *(len(row[i]) for row in cells)) for i, h in enumerate(heads)]
+    print("  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True)).rstrip())
     for row in cells:
-        print("  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)))
+        print("  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)).rstrip())
+    keys = [c for c in cols if c not in ("status", "success") and c not in COLUMN_UNITS and c != "objective"]
+    for r in rows:
+        if r.get("success") is False:
+            where = ", ".join(f"{k}={_fmt(r.get(k))}" for k in keys[:3])
+            print(f"  {where}: {status_words(r)}")
+
+
+def _wrote(paths: list[Path]) -> None:
+    """One ``wrote PATH`` line per file written."""
+    for path in paths:
+        print(f"wrote {path}")
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -214,12 +293,14 @@ def _compare(args: argparse.Namespace) -> int:
         folders={"--out": out},
     )
     rows, sols = compare(spec, models)
-    _print_table(rows, COMPARE_COLUMNS)
+    _print_table(rows, COMPARE_COLUMNS, _units(spec))
     write_table(out / "compare.csv", COMPARE_COLUMNS, rows)
     write_study_json(out / "compare.json", {"spec": asdict(spec), "rows": rows})
+    written = [out / "compare.csv", out / "compare.json"]
     if sols:
         plot_comparison([(m, s) for m, s in sols.items()], out / "compare.png")
-    print(f"wrote {out}/compare.csv, compare.json, compare.png")
+        written.append(out / "compare.png")
+    _wrote(written)
     return 0 if all(r["success"] for r in rows) else 1
 
 
@@ -231,7 +312,7 @@ def _convergence(args: argparse.Namespace) -> int:
         {f"--out ({name})": out / name for name in ("convergence.csv", "convergence.json")}, folders={"--out": out}
     )
     res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
-    _print_table(res["rows"], CONVERGENCE_COLUMNS)
+    _print_table(res["rows"], CONVERGENCE_COLUMNS, _units(spec))
     for scheme, s in res["schemes"].items():
         orders = ", ".join(_fmt(o) for o in s["observed_orders"]) or "-"
         print(
@@ -240,6 +321,7 @@ def _convergence(args: argparse.Namespace) -> int:
         )
     write_table(out / "convergence.csv", CONVERGENCE_COLUMNS, res["rows"])
     write_study_json(out / "convergence.json", res)
+    _wrote([out / "convergence.csv", out / "convergence.json"])
     return 0
 
 
@@ -302,16 +384,19 @@ def _sweep(args: argparse.Namespace) -> int:
     except SweepError as exc:
         raise CliFailure(str(exc)) from None
     names = [n for n, _ in varies]
-    _print_table(rows, (*names, *SWEEP_SHOWN))
+    _print_table(rows, (*names, *SWEEP_SHOWN), _units(spec, names))
     plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label)
     failed = sum(not r.get("success") for r in rows)
-    print(f"wrote {args.out}/sweep.csv, sweep.json, sweep.png; {len(rows) - failed}/{len(rows)} points converged")
+    _wrote([out / "sweep.csv", out / "sweep.json", out / "sweep.png"])
+    print(f"{len(rows) - failed}/{len(rows)} points converged")
     errors = point_errors(rows)
     if errors:
         first = errors[0]
+        where = ", ".join(f"{n}={_fmt(first.get(n))}" for n in names)
+        kind = first.get("error_type") or first.get("status")
         print(
-            f"kneeocp: error: {len(errors)} point(s) failed for a reason that is not the solver, first "
-            f"{first['status']}: {' '.join(str(first.get('message', '')).split())}",
+            f"kneeocp: error: {len(errors)} point(s) failed for a reason that is not the solver, first at {where}: "
+            f"{status_words(first)} ({kind})",
             file=sys.stderr,
         )
         return 1

@@ -27,12 +27,13 @@ from ..track import (
     tracking_guess,
     tracking_options,
 )
+from .answer import REPLAY_NOTE, STATUS_NOTES, stage_lines
 from .arguments import parse_sets
 from .errors import CliError
 from .outputs import check_outputs
 from .replay import load_solution
 from .solution_report import failed
-from .solve_options import model_option, positive_int
+from .solve_options import ipopt_log, model_option, positive_int, print_level, verbosity_options
 
 DEFAULT_MODEL = "minimal"
 
@@ -40,35 +41,71 @@ DEFAULT_MODEL = "minimal"
 def register(subparsers: Any) -> None:
     """Add ``track`` and ``export`` to the ``kneeocp`` parser."""
     tp = subparsers.add_parser(
-        "track", help="estimate the neural excitation from a measured knee angle", parents=[model_option(DEFAULT_MODEL)]
+        "track",
+        help="estimate the neural excitation from a measured knee angle",
+        description="Find the neural excitation n(t) that makes the model follow a measured knee angle (least "
+        "squares at the samples, plus the effort and smoothness terms), replay it on the exact model and report "
+        "the fit; --save/--json/--csv/--sto/--plot write the solution, its summary, its nodes and a figure.",
+        parents=[model_option(DEFAULT_MODEL), verbosity_options()],
     )
-    tp.add_argument("--data", required=True, metavar="FILE", help="CSV with a header row, or OpenSim .mot/.sto")
+    tp.add_argument(
+        "--data", required=True, metavar="FILE", help="the measurement: CSV with a header row, or OpenSim .mot/.sto"
+    )
     tp.add_argument("--time-column", metavar="NAME", help="time column (default t; OpenSim: time)")
     tp.add_argument("--angle-column", metavar="NAME", help="knee angle column (default phi; OpenSim: knee_angle_r)")
     tp.add_argument(
         "--degrees", action="store_true", default=None, help="the angles are in degrees (default: as the file says)"
     )
     tp.add_argument("--flexion-negative", action="store_true", help="the file's angle is negative in flexion")
-    tp.add_argument("--effort", type=float, default=DEFAULT_EFFORT, metavar="W", help=f"default {DEFAULT_EFFORT:g}")
     tp.add_argument(
-        "--smoothness", type=float, default=DEFAULT_SMOOTHNESS, metavar="S", help=f"default {DEFAULT_SMOOTHNESS:g}"
+        "--effort",
+        type=float,
+        default=DEFAULT_EFFORT,
+        metavar="W",
+        help=f"weight W [rad^2] of W * integral of n^2 dt against the squared angle error; default {DEFAULT_EFFORT:g}",
     )
-    tp.add_argument("--nodes", type=positive_int, default=None, help="mesh intervals N (default: 5 ms intervals)")
     tp.add_argument(
-        "--start", choices=STARTS, default="rest", help="initial state: rest hanging, or fitted to the first samples"
+        "--smoothness",
+        type=float,
+        default=DEFAULT_SMOOTHNESS,
+        metavar="S",
+        help=f"weight S [rad^2 s^2] of S * integral of n_dot^2 dt (against chattering); default {DEFAULT_SMOOTHNESS:g}",
     )
-    tp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
-    tp.add_argument("--max-iter", type=int, default=3000, help="IPOPT's iteration limit")
-    tp.add_argument("--save", metavar="FILE", help="save the solution (.npz)")
-    tp.add_argument("--json", metavar="FILE", help="write a JSON summary")
-    tp.add_argument("--csv", metavar="FILE", help="write the solution on its mesh nodes as CSV")
-    tp.add_argument("--sto", metavar="FILE", help="write the solution as an OpenSim storage file")
-    tp.add_argument("--plot", metavar="FILE", help="write a PNG of the data, fit, replay, excitation, residual")
-    tp.add_argument("--quiet", action="store_true", help="silence IPOPT's iteration log")
+    tp.add_argument(
+        "--nodes", type=positive_int, default=None, help="mesh intervals N (default: one per 5 ms of the motion)"
+    )
+    tp.add_argument(
+        "--start",
+        choices=STARTS,
+        default="rest",
+        help="initial state: rest = at rest hanging (phi = pi/2), data = angle and speed fitted to the first 25 ms",
+    )
+    tp.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a model parameter, in its SI unit (see kneeocp params); repeatable; default: the thesis values",
+    )
+    tp.add_argument("--max-iter", type=int, default=3000, help="IPOPT's limit, in iterations")
+    tp.add_argument("--save", metavar="FILE", help="save the solution (.npz); default: not saved")
+    tp.add_argument("--json", metavar="FILE", help="write the summary as JSON; default: not written")
+    tp.add_argument("--csv", metavar="FILE", help="write the solution on its mesh nodes as CSV; default: not written")
+    tp.add_argument("--sto", metavar="FILE", help="write the solution as an OpenSim storage file; default: not written")
+    tp.add_argument(
+        "--plot", metavar="FILE", help="write a PNG of the data, fit, replay, excitation, residual; default: not drawn"
+    )
     tp.set_defaults(handler=_track)
-    ep = subparsers.add_parser("export", help="write a saved solution as an OpenSim storage file or CSV")
+    ep = subparsers.add_parser(
+        "export",
+        help="write a saved solution as an OpenSim storage file or CSV",
+        description="Write a saved solution's states, inputs and outputs on its mesh nodes as an OpenSim storage "
+        "file (.sto, angles in degrees as OpenSim reads them) or a CSV (SI units, header 'name [unit]').",
+    )
     ep.add_argument("file", help="a solution saved with --save (.npz)")
-    ep.add_argument("--format", choices=FORMATS, default="sto")
+    ep.add_argument(
+        "--format", choices=FORMATS, default="sto", help="sto = OpenSim storage file, csv = comma-separated values"
+    )
     ep.add_argument("--out", metavar="FILE", help="output file (default: FILE with .sto or .csv)")
     ep.set_defaults(handler=_export)
 
@@ -113,38 +150,63 @@ def _track(args: argparse.Namespace) -> int:
     problem = track_motion(
         args.model, motion.t, motion.phi, params, effort, args.start, description=f"track {motion.source}"
     )
-    ipopt = IpoptSettings(print_level=0 if args.quiet else 5, max_iter=args.max_iter)
+    ipopt = IpoptSettings(print_level=print_level(args), max_iter=args.max_iter)
     options = tracking_options(problem, args.nodes, smoothness, ipopt)
     try:
-        solution = solve(problem, options, tracking_guess(problem))
+        with ipopt_log(args):
+            solution = solve(problem, options, tracking_guess(problem))
     except SolveFailed as exc:
         return failed(exc)
     report = replay(solution)
     summary = tracking_summary(solution, motion.t, motion.phi, report)
     summary["data"] = motion.describe()
     ints = ", ".join(f"{k} {v:.4g} s" for k, v in summary["excitation_integral"].items())
+    quiet = args.quiet
     print(
-        f"track {motion.source} ({motion.n_samples} samples, {motion.duration:g} s) on {solution.model.name}: "
-        f"{solution.status} after {solution.iterations} iterations in {solution.wall_time_s:.2f} s\n"
-        f"  fit vs data: rms {summary['rms_angle_error']:.2e} rad, max {summary['max_angle_error']:.2e} rad; "
-        f"replay vs data: rms {summary['replay_rms_angle_error_vs_data']:.2e} rad\n"
-        f"  integral of the excitation: {ints}; effort W = {effort:g}, smoothness S = {smoothness:g}, "
-        f"N = {solution.n_intervals}"
+        f"The {solution.model.name} model follows the measured knee angle of {motion.source} to rms "
+        f"{summary['rms_angle_error']:.2e} rad (max {summary['max_angle_error']:.2e} rad) with the excitation found "
+        f"(integral {ints})."
     )
-    for note in (*motion.notes, *solution.notes):
-        print(f"  note: {note}")
+    if not quiet:
+        print(
+            f"track {motion.source} ({motion.n_samples} samples, {motion.duration:g} s) on {solution.model.name}: "
+            f"{solution.status} after {solution.iterations} iterations in {solution.wall_time_s:.2f} s\n"
+            f"  fit vs data: rms {summary['rms_angle_error']:.2e} rad, max {summary['max_angle_error']:.2e} rad; "
+            f"replay vs data: rms {summary['replay_rms_angle_error_vs_data']:.2e} rad\n"
+            f"  integral of the excitation: {ints}; effort W = {effort:g}, smoothness S = {smoothness:g}, "
+            f"N = {solution.n_intervals}"
+        )
+        if solution.status in STATUS_NOTES:
+            print(f"  note: {STATUS_NOTES[solution.status]}")
+        print(f"  note: {REPLAY_NOTE.partition(';')[0]}")
+        for line in stage_lines(solution):
+            print(f"  {line}")
+        for note in (*motion.notes, *solution.notes):
+            print(f"  note: {note}")
     if args.save:
         solution.save(args.save)
-        print(f"  saved {args.save}")
+        if not quiet:
+            print(f"  saved {args.save}")
     if args.json:
         write_json(args.json, summary)
+        if not quiet:
+            print(f"  wrote {args.json}")
     if args.csv:
         write_columns(args.csv, solution_columns(solution))
+        if not quiet:
+            print(f"  wrote {args.csv}")
     if args.sto:
         export_solution(solution, args.sto, "sto")
+        if not quiet:
+            print(f"  wrote {args.sto}")
     if args.plot:
         plot_tracking(solution, report, motion.t, motion.phi, args.plot)
-        print(f"  plot {args.plot}")
+        if not quiet:
+            print(f"  plot {args.plot}")
+    print(
+        f"replayed on the exact model, the excitation reproduces the data to rms "
+        f"{summary['replay_rms_angle_error_vs_data']:.2e} rad (max {summary['replay_max_angle_error_vs_data']:.2e} rad)"
+    )
     return 0
 
 

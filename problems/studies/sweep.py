@@ -53,8 +53,14 @@ VALUE_COLUMNS = (
     "solve_seconds",
     *REPLAY_COLUMNS,
     "warm_started",
+    "message",
 )
-"""Columns of ``sweep.csv`` after the varied parameters."""
+"""Columns of ``sweep.csv`` after the varied parameters: ``status`` is machine-readable (IPOPT's status, or
+:data:`ERROR_STATUS`), ``message`` says in words why a point failed (empty for a converged point)."""
+
+ERROR_STATUS = "error"
+"""``status`` of a point that failed outside the solver (a crash, an unreachable target of the guess search);
+its ``error_type`` (JSON) names the exception, its ``message`` says what happened."""
 
 JOURNAL = "points.jsonl"
 """The journal in the output folder: one JSON line per finished point."""
@@ -92,7 +98,14 @@ def solve_point(
             return solve_point(spec, model, point, None)
         row = solution_row(model, None, exc, time.perf_counter() - started)
     except Exception as exc:  # a crash or an unreachable target in one point must not stop the sweep
-        row = {**empty, "success": False, "status": type(exc).__name__, "message": str(exc), POINT_ERROR: True}
+        row = {
+            **empty,
+            "success": False,
+            "status": ERROR_STATUS,
+            "error_type": type(exc).__name__,
+            "message": " ".join(str(exc).split()) or type(exc).__name__,
+            POINT_ERROR: True,
+        }
     row["warm_started"] = warm is not None
     return {**point, **row}, sol
 
@@ -192,10 +205,18 @@ def _run_chains(
             record = {"_key": key, **row}
             append(journal, record)
             done[key] = record
-            bar.step(", ".join(f"{k}={v:g}" for k, v in todo_chains[ci][i].items()) + f" {row['status']}")
+            bar.step(", ".join(f"{k}={v:g}" for k, v in todo_chains[ci][i].items()) + f" {status_words(row)}")
             if i + 1 < len(todo_chains[ci]):
                 warm = sol if row.get("success") else None
                 running[submit(solve_point, spec, model, todo_chains[ci][i + 1], warm)] = (ci, i + 1)
+
+
+def status_words(row: dict[str, Any]) -> str:
+    """A row's status for people: IPOPT's status for a converged point, ``failed: <why>`` otherwise."""
+    if row.get("success"):
+        return str(row.get("status"))
+    why = " ".join(str(row.get("message") or row.get("status") or "").split())
+    return f"failed: {why}" if why else "failed"
 
 
 def point_errors(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

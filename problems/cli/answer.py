@@ -1,0 +1,178 @@
+"""What a solve means, in words: the answer line that leads a command's output, the verdict that ends it, and the
+short explanations of what may read as a worry (issue 15, items 3 and 6).
+
+Every function here only formats numbers already computed (the solution, its summary, its replay); none changes a
+number.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ocp import Solution, Stage
+from ocp.solve import plain_guess, stage_label
+
+__all__ = ["plain_guess"]
+
+SWITCH_LEVEL = 0.5
+"""An input counts as on at or above this level and off below it, for the switch times of the answer line."""
+
+REPLAY_WARN_RAD = 1e-3
+"""[rad] A replay whose angle strays further than this from the optimiser's trajectory (``max |dphi|``) gets a
+warning line: the optimum's motion is not what the exact model does with its excitation to that precision."""
+
+STATUS_NOTES = {
+    "Solved_To_Acceptable_Level": (
+        "Solved_To_Acceptable_Level: IPOPT stopped at its looser 'acceptable' tolerances (the objective no longer "
+        "changed); this is a converged optimum, and the exact-model replay below is what certifies it"
+    ),
+}
+"""Explanations of IPOPT statuses that read as a worry but are not, printed once after their first use."""
+
+REPLAY_NOTE = (
+    "replay: the optimal excitation integrated on the exact (unsmoothed) model; error = the replay's final angle "
+    "minus the optimiser's"
+)
+GUARD_NOTE = (
+    "backed off (the guard): the first optimum's replay went past full extension (phi < 0), so it was re-solved "
+    "with phi >= 0 tightened by this margin"
+)
+
+
+def _time(t: float) -> str:
+    return f"{t:.3f} s"
+
+
+def switch_times(solution: Solution, name: str) -> list[tuple[float, float, bool]]:
+    """``(t_from, t_to, on)`` of every switch of input ``name`` across :data:`SWITCH_LEVEL` (``on``: upwards).
+
+    A switch through intervals at intermediate levels (more than 1 % of the input's range from both its lowest
+    and highest value) spans them: ``t_from`` is where they start, ``t_to`` where they end; a clean switch has
+    ``t_from == t_to``, a mesh node."""
+    u = solution.inputs[name]
+    t = solution.t
+    lo, hi = float(u.min()), float(u.max())
+    margin = 0.01 * (hi - lo)
+
+    def between(k: int) -> bool:
+        return lo + margin < u[k] < hi - margin
+
+    on = u >= SWITCH_LEVEL
+    out = []
+    for k in range(len(u) - 1):
+        if on[k] == on[k + 1]:
+            continue
+        b = k + 1
+        while b - 1 >= 0 and between(b - 1):
+            b -= 1
+        e = k + 1
+        while e < len(u) and between(e):
+            e += 1
+        out.append((float(t[b]), float(t[e]), bool(on[k + 1])))
+    return out
+
+
+def switch_phrase(solution: Solution, name: str) -> str:
+    """``the excitation switches off between 0.254 and 0.258 s`` (or at a time, or stays on/off throughout)."""
+    u = solution.inputs[name]
+    who = "the excitation" if name == "n" else f"the hamstrings' excitation {name}"
+    switches = switch_times(solution, name)
+    if not switches:
+        return f"{who} stays {'on' if u[0] >= SWITCH_LEVEL else 'off'} throughout"
+
+    def when(a: float, b: float) -> str:
+        return f"at {_time(a)}" if _time(a) == _time(b) else f"between {a:.3f} and {_time(b)}"
+
+    words = [f"{'on' if up else 'off'} {when(a, b)}" for a, b, up in switches[:4]]
+    more = f" (and {len(switches) - 4} more switches)" if len(switches) > 4 else ""
+    start = "" if u[0] >= SWITCH_LEVEL or not switches[0][2] else "starts off, "
+    return f"{who} {start}switches {', then '.join(words)}{more}"
+
+
+def _switches(solution: Solution) -> str:
+    return "; ".join(switch_phrase(solution, name) for name in solution.model.input_names)
+
+
+def _target_angle(solution: Solution) -> float:
+    """The user's ``φ(T)``: the problem's terminal value, unless the guard raised it to its back-off."""
+    target = float(solution.problem.terminal.get("phi", 0.0))
+    backoff = solution.phi_backoff
+    return 0.0 if backoff > 0 and math.isclose(target, backoff, rel_tol=1e-12, abs_tol=0.0) else target
+
+
+def answer_line(solution: Solution, summary: dict[str, Any]) -> str:
+    """The first line of ``solve``/``replay``: the optimum in plain words and units."""
+    name = solution.problem.name
+    if name == "min-time":
+        target = _target_angle(solution)
+        where = (
+            "full extension (phi = 0)"
+            if target == 0.0
+            else f"the target angle phi = {target:g} rad ({math.degrees(target):.1f} deg)"
+        )
+        return f"The leg reaches {where} in {solution.t_final:.4f} s; {_switches(solution)}."
+    if name.startswith("max-force"):
+        peak, t_peak = summary["peak_tendon_force"], summary["t_peak_tendon_force"]
+        if name == "max-force-impulse":
+            return (
+                f"Largest tendon impulse {solution.objective:.5g} N*s (integral of Ft dt over {solution.t_final:g} s); "
+                f"peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s; {_switches(solution)}."
+            )
+        how = " while the leg only extends (phi_dot <= 0)" if name == "max-force-extension" else ""
+        return (
+            f"Peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s{how}, from rest hanging with the "
+            f"excitation n in [0, 1]; {_switches(solution)}."
+        )
+    return f"{name} on {solution.model.name}: objective {solution.objective:.6g} ({summary['objective_description']})."
+
+
+def verdict_line(misses: list[str]) -> str:
+    """The last line: certified, or uncertified with the reason."""
+    if not misses:
+        return "certified: the exact-model replay meets the terminal conditions"
+    return f"uncertified: the exact-model replay {'; '.join(misses)}"
+
+
+def stage_lines(solution: Solution) -> list[str]:
+    """One compact line per IPOPT stage: ``IPOPT stage 1/2, solve, N=100: 100 iterations, ..., 0.50 s``."""
+    n = len(solution.stages)
+    return [_stage_line(i + 1, n, st) for i, st in enumerate(solution.stages)]
+
+
+def _stage_line(i: int, n: int, stage: Stage) -> str:
+    kept = ", kept" if stage.kept else ""
+    return (
+        f"IPOPT stage {i}/{n}, {stage_label(stage.role, stage.n_intervals)}: {stage.iterations} iterations, "
+        f"{stage.status}, {stage.solve_seconds:.2f} s{kept}"
+    )
+
+
+def replay_warning(replay_summary: dict[str, Any]) -> str | None:
+    """A warning when the replay strays from the optimiser's trajectory by more than :data:`REPLAY_WARN_RAD`."""
+    err = replay_summary.get("max_angle_error")
+    if err is None or not err > REPLAY_WARN_RAD:
+        return None
+    return (
+        f"the exact-model replay strays up to {err:.2e} rad ({math.degrees(err):.2f} deg) from the optimiser's "
+        f"angle (more than {REPLAY_WARN_RAD:g} rad): the optimum's motion is only approximately what the exact "
+        "model does with this excitation; a finer mesh (--nodes) narrows the gap"
+    )
+
+
+def eccentric_note(solution: Solution, peak: float) -> str | None:
+    """Why ``Ft`` may exceed ``Fmax``: the force-velocity factor ``Fv > 1`` of a lengthening fibre (spec 2.7)."""
+    fmax = solution.problem.params.Fmax
+    if not peak > fmax:
+        return None
+    text = (
+        f"the peak Ft {peak:.0f} N exceeds Fmax = {fmax:.0f} N, the isometric maximum: a lengthening (eccentric) "
+        "fibre pulls harder, by the force-velocity factor Fv up to 2"
+    )
+    if "Fv" in solution.model.output_names:
+        _, t_peak = solution.peak("Ft")
+        fv = float(solution.output("Fv", np.array([t_peak]))[0])
+        text += f" (Fv = {fv:.2f} at the peak)"
+    return text + ", plus the passive forces"
