@@ -49,7 +49,10 @@ def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys
     guarded = _solve(tmp_path, "--scheme", "trapezoidal", certified=False)
     printed = capsys.readouterr().out
     assert "backed off by 1.1" in printed
-    assert "stages: solve N=20: " in printed and "; guard N=20: " in printed and printed.count(", kept") == 1
+    # one line per IPOPT stage (issue 15): the first solve, then the guard's re-solve, whose optimum is kept
+    assert "IPOPT stage 1/2, solve, N=20: " in printed
+    assert "IPOPT stage 2/2, guard re-solve with phi >= 0 backed off, N=20: " in printed
+    assert printed.count(", kept") == 1
     roles = [(st["role"], st["kept"]) for st in guarded["stages"]]
     assert roles[0] == ("solve", False) and roles[-1] == ("guard", True)
     assert guarded["phi_backoff"] == pytest.approx(1.13e-3, rel=0.1)

@@ -11,7 +11,8 @@ class DefaultsFormatter(argparse.HelpFormatter):
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         default = action.default
-        shown = default not in (None, False, [], argparse.SUPPRESS) and action.option_strings
+        hidden = default is None or default is False or default == [] or default == argparse.SUPPRESS
+        shown = not hidden and action.option_strings  # 0 and 0.0 are shown: `not in (False, ...)` would hide them
         if shown and "default" not in text.lower():
             text += " (default: %(default)s)"
         return text

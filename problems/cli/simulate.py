@@ -204,6 +204,34 @@ def _check_bursts(args: argparse.Namespace, t_final: float) -> None:
             )
 
 
+def answer_line(traj: Trajectory, summary: dict[str, Any], how: str) -> str:
+    """The first line of ``simulate``: what the leg did, in words and units (its extreme angle: the smallest when
+    it extends, the largest when it only falls from where it started)."""
+    if summary["t_min_angle"] > traj.t[0]:
+        phi, t, what = summary["min_angle"], summary["t_min_angle"], "extends to its smallest angle"
+    else:
+        phi, t, what = summary["max_angle"], summary["t_max_angle"], "falls to its largest angle"
+    return (
+        f"{how[:1].upper()}{how[1:]}: the {traj.model.name} model's leg {what} phi = {phi:.4f} rad "
+        f"({math.degrees(phi):.1f} deg; 0 is full extension) at {t:.4f} s and ends at phi = "
+        f"{summary['final_angle']:.4f} rad after {traj.t[-1]:g} s; the tendon force peaks at "
+        f"{summary['peak_tendon_force']:.1f} N at {summary['t_peak_tendon_force']:.4f} s."
+    )
+
+
+def _verdict(run: ThesisRun | None, traj: Trajectory, compared: bool, method: str) -> str:
+    """The last line: the thesis comparison's outcome, or that the integration reached its end."""
+    rows = compare(run, traj) if run is not None and compared else []
+    judged = [r for r in rows if r.passes is not None]
+    if judged:
+        outside = [r.quantity for r in judged if not r.passes]
+        where = f"thesis Table {run.table}, run {run.number}" if run is not None else "the thesis"
+        if not outside:
+            return f"matches {where}: all {len(judged)} quantities within the bar"
+        return f"differs from {where}: {', '.join(outside)} OUTSIDE THE BAR"
+    return f"simulated {traj.t[-1]:g} s with {method} ({traj.n_steps} steps)"
+
+
 def _print_summary(traj: Trajectory, summary: dict[str, Any], how: str, method: str) -> None:
     changes = ", ".join(f"{k}={v:g}" for k, v in traj.params.changes().items()) or "thesis defaults"
     print(
@@ -259,11 +287,14 @@ def run_simulate(args: argparse.Namespace) -> int:
         method = DEFAULT_METHOD
     traj = simulate(model, p, control, t_final, x0, method=method, max_evaluations=args.max_evaluations)
     summary = {**traj.summary(), **({"ignored_parameters": ignored} if ignored else {})}
+    print(answer_line(traj, summary, how))
     if run is not None:
         print(run.describe())
     _print_summary(traj, summary, how, method)
     overridden = args.set or args.initial or args.burst or args.passive
-    if run is not None and not overridden and not args.antagonist and t_final == run.duration:
+    compared = run is not None and not overridden and not args.antagonist and t_final == run.duration
+    if compared:
+        assert run is not None
         _print_comparison(run, traj)
     if args.json:
         print(f"  wrote {write_json(args.json, summary)}")
@@ -271,4 +302,5 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(f"  wrote {write_columns(args.csv, traj.columns())}")
     if args.plot:
         print(f"  wrote {plot_trajectory(traj, args.plot)}")
+    print(_verdict(run, traj, compared, method))
     return 0

@@ -37,7 +37,7 @@ def finish(
     The report's first line is the answer in words (:func:`~problems.cli.answer.answer_line`), its last the
     verdict (:func:`~problems.cli.answer.verdict_line`); between them the solver's record, the replay, each IPOPT
     stage in one line and the notes that explain what may read as a worry. With ``--quiet`` only the first and
-    last lines are printed (warnings go to stderr).
+    last lines are printed (the warnings of a certified optimum go to stderr).
 
     An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
     *uncertified*: the verdict says so, a line ``kneeocp: uncertified: ...`` goes to stderr, the JSON has
@@ -59,7 +59,7 @@ def finish(
             print(line)
         for warning in warnings:
             print(f"  warning: {warning}")
-    else:
+    elif not misses:  # an uncertified optimum's stderr line says what is wrong, in one line
         for warning in warnings:
             print(f"kneeocp: warning: {warning}", file=sys.stderr)
     if args.save:

@@ -150,7 +150,7 @@ def register(subparsers: Any) -> None:
         metavar="N",
         help="mesh sizes, in mesh intervals N",
     )
-    cv.add_argument("--nodes", nargs="*", action=_NodesRefused, help=argparse.SUPPRESS)
+    cv.add_argument("--nodes", nargs="*", action=_NodesRefused, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     cv.add_argument(
         "--replay-tol",
         type=float,
@@ -262,18 +262,20 @@ def _cell(row: dict[str, Any], col: str) -> str:
     return _fmt(row.get(col))
 
 
-def _print_table(rows: list[dict[str, Any]], cols: tuple[str, ...], units: dict[str, str]) -> None:
-    """A table with its units in the header (``final_time [s]``), then each failed row's reason in words."""
+def _print_table(
+    rows: list[dict[str, Any]], cols: tuple[str, ...], units: dict[str, str], keys: tuple[str, ...]
+) -> None:
+    """A table with its units in the header (``final_time [s]``), then each failed row's reason in words, the row
+    named by its ``keys`` columns (``Bm=0``)."""
     heads = [column_header(c, units) for c in cols]
     cells = [[_cell(r, c) for c in cols] for r in rows]
     widths = [max(len(h), *(len(row[i]) for row in cells)) for i, h in enumerate(heads)]
     print("  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True)).rstrip())
     for row in cells:
         print("  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)).rstrip())
-    keys = [c for c in cols if c not in ("status", "success") and c not in COLUMN_UNITS and c != "objective"]
     for r in rows:
         if r.get("success") is False:
-            where = ", ".join(f"{k}={_fmt(r.get(k))}" for k in keys[:3])
+            where = ", ".join(f"{k}={_fmt(r.get(k))}" for k in keys)
             print(f"  {where}: {status_words(r)}")
 
 
@@ -293,7 +295,7 @@ def _compare(args: argparse.Namespace) -> int:
         folders={"--out": out},
     )
     rows, sols = compare(spec, models)
-    _print_table(rows, COMPARE_COLUMNS, _units(spec))
+    _print_table(rows, COMPARE_COLUMNS, _units(spec), ("model",))
     write_table(out / "compare.csv", COMPARE_COLUMNS, rows)
     write_study_json(out / "compare.json", {"spec": asdict(spec), "rows": rows})
     written = [out / "compare.csv", out / "compare.json"]
@@ -312,7 +314,7 @@ def _convergence(args: argparse.Namespace) -> int:
         {f"--out ({name})": out / name for name in ("convergence.csv", "convergence.json")}, folders={"--out": out}
     )
     res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
-    _print_table(res["rows"], CONVERGENCE_COLUMNS, _units(spec))
+    _print_table(res["rows"], CONVERGENCE_COLUMNS, _units(spec), ("scheme", "nodes"))
     for scheme, s in res["schemes"].items():
         orders = ", ".join(_fmt(o) for o in s["observed_orders"]) or "-"
         print(
@@ -384,7 +386,7 @@ def _sweep(args: argparse.Namespace) -> int:
     except SweepError as exc:
         raise CliFailure(str(exc)) from None
     names = [n for n, _ in varies]
-    _print_table(rows, (*names, *SWEEP_SHOWN), _units(spec, names))
+    _print_table(rows, (*names, *SWEEP_SHOWN), _units(spec, names), tuple(names))
     plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label)
     failed = sum(not r.get("success") for r in rows)
     _wrote([out / "sweep.csv", out / "sweep.json", out / "sweep.png"])

@@ -62,7 +62,8 @@ def register(subparsers: Any) -> None:
         type=float,
         default=DEFAULT_EFFORT,
         metavar="W",
-        help=f"weight W [rad^2] of W * integral of n^2 dt against the squared angle error; default {DEFAULT_EFFORT:g}",
+        help=f"weight W of W * integral of n^2 dt, in the objective's unit [rad^2] (the squared angle error's); "
+        f"default {DEFAULT_EFFORT:g}",
     )
     tp.add_argument(
         "--smoothness",
