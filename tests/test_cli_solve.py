@@ -10,11 +10,13 @@ import pytest
 from problems.cli import main
 
 
-def _solve(tmp_path: Path, *flags: str, certified: bool | None = True) -> dict:
+def _solve(tmp_path: Path, *flags: str, certified: bool | None = True, quiet: bool = True) -> dict:
     """Solve on N = 20; the exit status is 0 for a certified optimum, 1 for an uncertified one (its replay misses
-    the terminal conditions, docs/decisions.md#hostile-inputs); ``certified=None``: either, as the JSON says."""
+    the terminal conditions, docs/decisions.md#hostile-inputs); ``certified=None``: either, as the JSON says;
+    ``quiet=False``: the whole report, not only the answer and verdict lines."""
     out = tmp_path / "sol.json"
-    code = main(["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--json", str(out), *flags])
+    verbosity = ["--quiet"] if quiet else []
+    code = main(["solve", "min-time", "--model", "minimal", "--nodes", "20", *verbosity, "--json", str(out), *flags])
     data = json.loads(out.read_text())
     assert code == (0 if data["certified"] else 1)
     assert certified is None or data["certified"] is certified
@@ -46,7 +48,7 @@ def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> N
 def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # trapezoidal, N = 20: the unguarded replay goes 5.6e-4 rad past extension (measured)
     # the guarded replay ends about phi_backoff / 2 = 5.6e-4 rad short of extension: uncertified at N = 20
-    guarded = _solve(tmp_path, "--scheme", "trapezoidal", certified=False)
+    guarded = _solve(tmp_path, "--scheme", "trapezoidal", certified=False, quiet=False)
     printed = capsys.readouterr().out
     assert "backed off by 1.1" in printed
     # one line per IPOPT stage (issue 15): the first solve, then the guard's re-solve, whose optimum is kept

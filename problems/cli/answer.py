@@ -13,9 +13,7 @@ from typing import Any
 import numpy as np
 
 from ocp import Solution, Stage
-from ocp.solve import plain_guess, stage_label
-
-__all__ = ["plain_guess"]
+from ocp.solve import stage_label
 
 SWITCH_LEVEL = 0.5
 """An input counts as on at or above this level and off below it, for the switch times of the answer line."""

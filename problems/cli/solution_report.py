@@ -9,6 +9,7 @@ from typing import Any
 from ocp import Solution, SolveFailed, replay
 from ocp.multistart import MultiStartResult
 from ocp.replay import certify
+from ocp.solve import plain_guess
 
 from ..files import write_json
 from ..plots.solutions import plot_solution
@@ -19,7 +20,6 @@ from .answer import (
     STATUS_NOTES,
     answer_line,
     eccentric_note,
-    plain_guess,
     replay_warning,
     stage_lines,
     verdict_line,

@@ -123,6 +123,7 @@ def nodes_option() -> argparse.ArgumentParser:
         "--nodes",
         type=nodes_int,
         default=DEFAULT_NODES,
+        metavar="N",
         help=f"mesh intervals N (the inputs are constant on each), 2 to {MAX_INTERVALS} (default %(default)s)",
     )
     return p
