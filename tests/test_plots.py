@@ -267,7 +267,8 @@ def test_convergence_figure_is_log_log_with_a_legend_units_and_failures() -> Non
 def test_convergence_command_writes_its_plot_and_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "conv"
     assert main(["convergence", "min-time", "--meshes", "10", "20", "--schemes", "lgr", "--out", str(out)]) == 0
-    assert f"wrote {out}/convergence.csv, convergence.json, convergence.png" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert all(f"wrote {out}/convergence.{ext}\n" in printed for ext in ("csv", "json", "png"))
     assert (out / "convergence.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -26,6 +26,7 @@ from .arguments import (
     parse_sets,
 )
 from .errors import CliError
+from .formatting import DefaultsFormatter
 from .outputs import check_outputs
 from .solve_options import ANTAGONIST_HELP
 
@@ -42,13 +43,19 @@ def register(subparsers: Any) -> None:
     sp = subparsers.add_parser(
         "simulate",
         help="simulate one model under a neural burst or passively",
+        formatter_class=DefaultsFormatter,
         description=(
             "Simulate a knee model. Without --run: a burst n = 1 on [0, 0.2] s from rest hanging. --burst starts "
             "from rest hanging (phi = pi/2), --passive from full extension (phi = 0, lm = l0 - lts); --initial "
             "then overrides single states."
         ),
     )
-    sp.add_argument("--model", metavar=MODEL_METAVAR, help="model (default: the run's with --run)")
+    sp.add_argument(
+        "--model",
+        metavar=MODEL_METAVAR,
+        help="knee model: complete, simplified-complete, reduced or minimal (docs/model.md); default: the run's "
+        "with --run",
+    )
     sp.add_argument(
         "--antagonist", action="store_true", help=ANTAGONIST_HELP + "; silent (n_h = 0) unless --antagonist-burst"
     )
@@ -59,9 +66,21 @@ def register(subparsers: Any) -> None:
         metavar=("T1", "T2"),
         help="n_h = 1 on [T1, T2] s (needs --antagonist); default none",
     )
-    sp.add_argument("--run", type=int, metavar="N", help="set up thesis Chapter VII run N (1-24, 25, 26, 28-31)")
+    sp.add_argument(
+        "--run",
+        type=int,
+        metavar="N",
+        help="set up thesis Chapter VII run N (1-24, 25, 26, 28-31: model, parameters, input, start) and compare "
+        "with its table; default: no run",
+    )
     how = sp.add_mutually_exclusive_group()
-    how.add_argument("--burst", nargs=2, type=float, metavar=("T1", "T2"), help="n = 1 on [T1, T2] s, from rest")
+    how.add_argument(
+        "--burst",
+        nargs=2,
+        type=float,
+        metavar=("T1", "T2"),
+        help="n = 1 on [T1, T2] s, from rest hanging; default 0 0.2 without --run",
+    )
     how.add_argument("--passive", action="store_true", help="no neural input, from full extension")
     sp.add_argument(
         "--t-final",
@@ -77,14 +96,35 @@ def register(subparsers: Any) -> None:
         help="work budget: right-hand-side evaluations of the scipy integrators (also cvodes' fallback) before the "
         f"simulation gives up with exit status 1 (default {MAX_EVALUATIONS})",
     )
-    sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="parameter change (repeatable)")
-    sp.add_argument("--initial", action="append", default=[], metavar="STATE=VALUE", help="initial state override")
     sp.add_argument(
-        "--method", choices=METHODS, help=f"integrator (default: the run's with --run, else {DEFAULT_METHOD})"
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a model parameter, in its SI unit (see kneeocp params); repeatable; default: the thesis values "
+        "(or the run's)",
     )
-    sp.add_argument("--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON")
-    sp.add_argument("--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]')")
-    sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time")
+    sp.add_argument(
+        "--initial",
+        action="append",
+        default=[],
+        metavar="STATE=VALUE",
+        help="override one initial state, in its SI unit (phi [rad], phi_dot [rad/s], lm [m], ...); repeatable; "
+        "default: the start's own values",
+    )
+    sp.add_argument(
+        "--method",
+        choices=METHODS,
+        help="integrator: cvodes (SUNDIALS BDF through CasADi, the fastest), LSODA, BDF or Radau (scipy); "
+        f"default: the run's with --run, else {DEFAULT_METHOD}",
+    )
+    sp.add_argument(
+        "--json", metavar="FILE", help="write the summary (peaks, extrema, final angle) as JSON; default: not written"
+    )
+    sp.add_argument(
+        "--csv", metavar="FILE", help="write the whole trajectory as CSV (header 'name [unit]'); default: not written"
+    )
+    sp.add_argument("--plot", metavar="FILE", help="write a PNG of the states over time; default: not drawn")
     sp.add_argument("--degrees", "--plot-degrees", dest="plot_degrees", action="store_true", help=DEGREES_HELP)
     sp.set_defaults(handler=run_simulate)
 
@@ -166,6 +206,34 @@ def _check_bursts(args: argparse.Namespace, t_final: float) -> None:
             )
 
 
+def answer_line(traj: Trajectory, summary: dict[str, Any], how: str) -> str:
+    """The first line of ``simulate``: what the leg did, in words and units (its extreme angle: the smallest when
+    it extends, the largest when it only falls from where it started)."""
+    if summary["t_min_angle"] > traj.t[0]:
+        phi, t, what = summary["min_angle"], summary["t_min_angle"], "extends to its smallest angle"
+    else:
+        phi, t, what = summary["max_angle"], summary["t_max_angle"], "falls to its largest angle"
+    return (
+        f"{how[:1].upper()}{how[1:]}: the {traj.model.name} model's leg {what} phi = {phi:.4f} rad "
+        f"({math.degrees(phi):.1f} deg; 0 is full extension) at {t:.4f} s and ends at phi = "
+        f"{summary['final_angle']:.4f} rad after {traj.t[-1]:g} s; the tendon force peaks at "
+        f"{summary['peak_tendon_force']:.1f} N at {summary['t_peak_tendon_force']:.4f} s."
+    )
+
+
+def _verdict(run: ThesisRun | None, traj: Trajectory, compared: bool, method: str) -> str:
+    """The last line: the thesis comparison's outcome, or that the integration reached its end."""
+    rows = compare(run, traj) if run is not None and compared else []
+    judged = [r for r in rows if r.passes is not None]
+    if judged:
+        outside = [r.quantity for r in judged if not r.passes]
+        where = f"thesis Table {run.table}, run {run.number}" if run is not None else "the thesis"
+        if not outside:
+            return f"matches {where}: all {len(judged)} quantities within the bar"
+        return f"differs from {where}: {', '.join(outside)} OUTSIDE THE BAR"
+    return f"simulated {traj.t[-1]:g} s with {method} ({traj.n_steps} steps)"
+
+
 def _print_summary(traj: Trajectory, summary: dict[str, Any], how: str, method: str) -> None:
     changes = ", ".join(f"{k}={v:g}" for k, v in traj.params.changes().items()) or "thesis defaults"
     print(
@@ -221,11 +289,14 @@ def run_simulate(args: argparse.Namespace) -> int:
         method = DEFAULT_METHOD
     traj = simulate(model, p, control, t_final, x0, method=method, max_evaluations=args.max_evaluations)
     summary = {**traj.summary(), **({"ignored_parameters": ignored} if ignored else {})}
+    print(answer_line(traj, summary, how))
     if run is not None:
         print(run.describe())
     _print_summary(traj, summary, how, method)
     overridden = args.set or args.initial or args.burst or args.passive
-    if run is not None and not overridden and not args.antagonist and t_final == run.duration:
+    compared = run is not None and not overridden and not args.antagonist and t_final == run.duration
+    if compared:
+        assert run is not None
         _print_comparison(run, traj)
     if args.json:
         print(f"  wrote {write_json(args.json, summary)}")
@@ -234,4 +305,5 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.plot:
         title = simulation_title(traj, how, run.number if run is not None else None)
         print(f"  wrote {plot_trajectory(traj, args.plot, title=title, degrees=args.plot_degrees)}")
+    print(_verdict(run, traj, compared, method))
     return 0
