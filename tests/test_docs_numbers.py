@@ -1,12 +1,14 @@
-"""The numbers `docs/README.md` quotes match the committed tables they name, to the digits printed (issue 15, item 8).
+"""The numbers `docs/README.md` (and `benchmarks/README.md`) quote match the committed tables they name, to the
+digits printed (issue 15, item 8).
 
-Each table of `docs/README.md` is preceded by a comment naming its source and a field per column:
+Each table of such a page is preceded by a comment naming its source (relative to the page) and a field per column:
 
     <!-- table FOLDER/FILE.csv by KEY: FIELDS | FIELDS | ... -->          a table row per CSV row (KEY)
     <!-- table FOLDER/FILE.csv by KEY across: FIELDS | FIELDS | ... -->   a header cell per CSV row, a field per row
 
 ``FIELDS`` is one or more CSV columns (matched in order to the numbers in a cell), each optionally narrowed to a row
-by ``@COLUMN=VALUE``, or ``-`` for an unchecked column. A sentence quoting numbers is followed by
+by ``@COLUMN=VALUE``, or ``-`` for an unchecked column; ``<!-- table none: WHY -->`` marks a table that quotes no
+measured number. A sentence quoting numbers is followed by
 ``<!-- quote FOLDER/FILE.csv KEY=VALUE [KEY=VALUE]: FIELD=NUMBER ... -->``; each NUMBER must appear in the
 paragraph and match. A number matches when it is the table's value rounded to the digits it shows. A ``*`` after a
 ``T`` in a table that uses stars says the guard backed that optimum off (``phi_backoff > 0``), and its absence
@@ -58,8 +60,8 @@ def _matches(printed: str, value: Any) -> bool:
     return math.isfinite(number) and abs(number - _value(printed)) <= _tolerance(printed)
 
 
-def _load(name: str) -> list[dict[str, str]]:
-    with open(DOCS / name, newline="") as handle:
+def _load(name: str, base: Path = DOCS) -> list[dict[str, str]]:
+    with open(base / name, newline="") as handle:
         return list(csv.DictReader(handle))
 
 
@@ -116,7 +118,7 @@ def _tables(lines: list[str]) -> list[tuple[int, str, list[list[str]]]]:
     """Every ``<!-- table ... -->`` comment: its line number, its text, and the table's rows under it."""
     found = []
     for i, line in enumerate(lines):
-        if line.startswith("<!-- table "):
+        if line.startswith("<!-- table ") and not line.startswith("<!-- table none:"):
             body = []
             for nxt in lines[i + 1 :]:
                 if not nxt.startswith("|"):
@@ -130,11 +132,11 @@ TABLE = re.compile(r"<!-- table (\S+) by (\S+?)( across)?: (.*) -->$")
 QUOTE = re.compile(r"<!-- quote (\S+) ([^:]+): (.*) -->$")
 
 
-def _check_table(lineno: int, comment: str, body: list[list[str]]) -> int:
+def _check_table(lineno: int, comment: str, body: list[list[str]], base: Path) -> int:
     match = TABLE.match(comment)
     assert match, f"line {lineno}: unreadable table comment {comment!r}"
     source, key, across, fields = match.groups()
-    rows = _load(source)
+    rows = _load(source, base)
     specs = [f.split() for f in fields.split("|")]
     header, data = body[0], body[2:]
     assert data, f"line {lineno}: no table under the comment"
@@ -167,11 +169,11 @@ def _paragraphs(lines: list[str]) -> list[tuple[int, list[str]]]:
     return blocks
 
 
-def _check_quote(lineno: int, comment: str, text: str) -> int:
+def _check_quote(lineno: int, comment: str, text: str, base: Path) -> int:
     match = QUOTE.match(comment)
     assert match, f"line {lineno}: unreadable quote comment {comment!r}"
     source, keys, pairs = match.groups()
-    row = _row(_load(source), dict(k.split("=", 1) for k in keys.split()), f"line {lineno} ({source})")
+    row = _row(_load(source, base), dict(k.split("=", 1) for k in keys.split()), f"line {lineno} ({source})")
     tokens = set(NUMBER.findall(text))
     count = 0
     for pair in pairs.split():
@@ -182,31 +184,39 @@ def _check_quote(lineno: int, comment: str, text: str) -> int:
     return count
 
 
-def test_every_table_of_the_studies_page_matches_its_source():
-    lines = README.read_text().splitlines()
-    tables = _tables(lines)
-    assert len(tables) >= 8
-    checked = sum(_check_table(lineno, comment, body) for lineno, comment, body in tables)
-    assert checked >= 124, checked  # every number of every table (124 on 2026-12-16)
+PAGES = {"docs/README.md": (8, 124, 19), "benchmarks/README.md": (3, 102, 14)}
+"""Each page that quotes tables (its sources relative to its folder): at least this many tables, table numbers and
+quoted numbers (the counts of 2026-12-16), so a page whose comments stopped matching cannot pass by checking nothing."""
 
 
-def test_every_quoted_sentence_of_the_studies_page_matches_its_source():
-    lines = README.read_text().splitlines()
+@pytest.mark.parametrize("page", PAGES)
+def test_every_table_matches_its_source(page):
+    path = ROOT / page
+    tables = _tables(path.read_text().splitlines())
+    assert len(tables) >= PAGES[page][0]
+    checked = sum(_check_table(lineno, comment, body, path.parent) for lineno, comment, body in tables)
+    assert checked >= PAGES[page][1], checked  # every number of every table
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_every_quoted_sentence_matches_its_source(page):
+    path = ROOT / page
     checked = 0
-    for first, block in _paragraphs(lines):
+    for first, block in _paragraphs(path.read_text().splitlines()):
         text = " ".join(line for line in block if not line.startswith("<!--"))
         for offset, line in enumerate(block):
             if line.startswith("<!-- quote "):
-                checked += _check_quote(first + offset, line, text)
-    assert checked >= 15, checked
+                checked += _check_quote(first + offset, line, text, path.parent)
+    assert checked >= PAGES[page][2], checked
 
 
-def test_every_table_of_the_studies_page_has_a_source():
-    lines = README.read_text().splitlines()
+@pytest.mark.parametrize("page", PAGES)
+def test_every_table_has_a_source(page):
+    lines = (ROOT / page).read_text().splitlines()
     for i, line in enumerate(lines):
         if line.startswith("|---"):
             above = lines[i - 2] if i >= 2 else ""
-            assert above.startswith("<!-- table "), f"line {i - 1}: a table without its source comment"
+            assert above.startswith("<!-- table "), f"{page} line {i - 1}: a table without its source comment"
 
 
 def test_the_min_time_switch_table_is_the_comparison_s_solve():
