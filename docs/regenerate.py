@@ -129,7 +129,8 @@ def write_switch_times() -> None:
 
 
 def run(study: Study) -> None:
-    """Run one study from the repository root; its printed output goes to `OUT/output.txt` and the terminal."""
+    """Run one study from the repository root; its printed output goes to `OUT/output.txt` and the terminal, and a
+    finished sweep's lock file is removed."""
     print(f"$ {study.command()}", flush=True)
     done = subprocess.run(run_args(study), cwd=ROOT, capture_output=True, text=True)
     sys.stderr.write(done.stderr)
@@ -138,6 +139,8 @@ def run(study: Study) -> None:
         (ROOT / study.out / "output.txt").write_text(done.stdout)
     if done.returncode != 0:
         raise SystemExit(f"{study.name} exited with status {done.returncode}")
+    if study.args[0] == "sweep" and study.out is not None:  # the flock file stays after the sweep; not committed
+        (ROOT / study.out / "sweep.lock").unlink(missing_ok=True)
 
 
 def main(argv: list[str] | None = None) -> int:
