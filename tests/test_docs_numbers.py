@@ -272,3 +272,26 @@ def test_every_source_the_page_names_is_written_by_regenerate():
 )
 def test_a_number_matches_to_the_digits_printed(printed, value, ok):
     assert _matches(printed, value) is ok
+
+
+def _commands(page: str) -> list[str]:
+    """Every ``kneeocp ...`` command a page shows in backticks or on a line of its own."""
+    text = (ROOT / page).read_text()
+    found = re.findall(r"`kneeocp ([^`|]+)`", text) + re.findall(r"^kneeocp (.+)$", text, flags=re.M)
+    skip = ("[", "{", "...", "COMMAND")  # the usage synopsis, `kneeocp COMMAND --help`
+    return [c for c in found if not any(word in c for word in skip)]
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/README.md"])
+def test_every_command_the_pages_show_parses(page):
+    """A command of the quick start or of the studies' list that the command line no longer takes fails here, before a
+    newcomer runs it (parsing only: nothing is solved)."""
+    import shlex
+
+    from problems.cli import build_parser
+
+    commands = _commands(page)
+    assert len(commands) >= 11, commands  # the quick start's 11 commands; the studies' 11
+    for command in commands:
+        args = build_parser().parse_args(shlex.split(command))
+        assert callable(args.handler), command
