@@ -32,6 +32,7 @@ STAGE_ROLES = {
     "fine": "fine mesh, warm-started from the coarse one",
     "direct": "fine mesh solved directly from the guess",
     "guard": "guard re-solve with phi >= 0 backed off",
+    "refine": "refinement re-solve, warm-started from the previous mesh",
 }
 """Each :class:`~ocp.solution.Stage` role in words (the labels of IPOPT's logs and of the CLI's stage lines)."""
 

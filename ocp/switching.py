@@ -33,7 +33,8 @@ BOUND_TOLERANCE = 1e-3
 """An input within this of a bound counts as at the bound."""
 
 MIN_ARC = 3
-"""A bang arc spans at least this many intervals; shorter runs at a bound belong to a switch window."""
+"""A bang arc inside the horizon spans at least this many intervals (the first and last may be shorter); shorter
+runs at a bound belong to a switch window."""
 
 HYPEREXTENSION = 1e-7
 """How far [rad] below 0 the exact model's limit state may go on the shooting's path (its integration noise)."""
@@ -84,7 +85,7 @@ def _one_input(
         j = k
         while j + 1 < u.size and label[j + 1] == label[k]:
             j += 1
-        if label[k] >= 0 and j - k + 1 >= MIN_ARC:
+        if label[k] >= 0 and (j - k + 1 >= MIN_ARC or k == 0 or j == u.size - 1):
             arcs.append((k, j, int(label[k])))
         k = j + 1
     if not arcs or arcs[0][0] != 0 or arcs[-1][1] != u.size - 1:

@@ -111,7 +111,9 @@ def test_replay_leads_with_the_answer(capsys, tmp_path):
     assert main([*MIN_TIME, "--quiet", "--save", str(saved)]) == 0
     first = capsys.readouterr().out.splitlines()[0]
     code, lines, _ = _run(capsys, "replay", str(saved))
-    assert code == 0 and lines[0] == first and lines[-1].startswith("certified: ")
+    # the same answer, less the exact switching that only solve shoots
+    assert first.split("; exactly (bang-bang")[0] + "." == lines[0]
+    assert code == 0 and lines[-1].startswith("certified: ")
 
 
 def test_track_leads_with_the_fit_and_ends_with_the_replay(capsys, tmp_path):

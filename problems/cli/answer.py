@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from ocp import Solution, Stage
+from ocp.refine import Refinement
 from ocp.solve import stage_label
+from ocp.switching import ExactSwitching
 
 SWITCH_LEVEL = 0.5
 """An input counts as on at or above this level and off below it, for the switch times of the answer line."""
@@ -94,6 +96,15 @@ def _switches(solution: Solution) -> str:
     return "; ".join(switch_phrase(solution, name) for name in solution.model.input_names)
 
 
+def _exact(summary: dict[str, Any]) -> str:
+    """``; exactly (bang-bang, on the exact model) at 0.2565 s, T = 0.2714 s`` when the shooting converged."""
+    exact = summary.get("switching")
+    if not exact or not exact["success"]:
+        return ""
+    times = ", ".join(f"{t:.4f}" for ts in exact["switch_times"].values() for t in ts)
+    return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s"
+
+
 def _target_angle(solution: Solution) -> float:
     """The user's ``φ(T)``: the problem's terminal value, unless the guard raised it to its back-off."""
     target = float(solution.problem.terminal.get("phi", 0.0))
@@ -111,7 +122,7 @@ def answer_line(solution: Solution, summary: dict[str, Any]) -> str:
             if target == 0.0
             else f"the target angle phi = {target:g} rad ({math.degrees(target):.1f} deg)"
         )
-        return f"The leg reaches {where} in {solution.t_final:.4f} s; {_switches(solution)}."
+        return f"The leg reaches {where} in {solution.t_final:.4f} s; {_switches(solution)}{_exact(summary)}."
     if name.startswith("max-force"):
         peak, t_peak = summary["peak_tendon_force"], summary["t_peak_tendon_force"]
         if name == "max-force-impulse":
@@ -174,3 +185,52 @@ def eccentric_note(solution: Solution, peak: float) -> str | None:
         fv = float(solution.output("Fv", np.array([t_peak]))[0])
         text += f" (Fv = {fv:.2f} at the peak)"
     return text + ", plus the passive forces"
+
+
+def refinement_lines(refinement: Refinement | None) -> list[str]:
+    """The refinement's rounds and outcome (``solve --refine``), one line per round after a heading."""
+    if refinement is None:
+        return []
+    acc = refinement.accuracy
+    first, last = refinement.rounds[0], refinement.rounds[-1]
+    head = (
+        f"refinement (accuracy: phi within {acc.limit_state:g} rad, other states within {acc.relative:g} of their "
+        f"scale): {len(refinement.rounds) - 1} re-solves, N {first.n_intervals} -> {last.n_intervals}"
+    )
+    if last.smoothing_narrowed > 1:
+        head += f", smoothing narrowed {last.smoothing_narrowed:g}x"
+    outcome = (
+        f"met: the replay stays within {last.replay_error:.2g} of the tolerance"
+        if refinement.certified
+        else f"NOT met: {refinement.reason}"
+    )
+    rounds = [
+        f"  round {i}: N = {r.n_intervals}, replay {r.replay_error:.3g} x tolerance (worst in {r.worst_state}), "
+        + (f"worst interval {r.worst_interval} at {r.worst_local_error:.3g} x, " if r.worst_local_error > 0 else "")
+        + (f"smoothing narrowed {r.smoothing_narrowed:g}x, " if r.smoothing_narrowed > 1 else "")
+        + f"{r.iterations} iterations, {r.seconds:.2f} s"
+        for i, r in enumerate(refinement.rounds)
+    ]
+    return [f"{head}; {outcome}", *rounds]
+
+
+def switching_lines(switching: ExactSwitching | None) -> list[str]:
+    """The exact switch times of a bang-bang optimum beside the mesh's estimate."""
+    if switching is None:
+        return []
+    parts = []
+    for bang, mesh in zip(switching.inputs, switching.mesh_switches, strict=True):
+        if not bang.switches:
+            continue
+        arcs = " -> ".join(f"{v:g}" for v in bang.values)
+        at = ", ".join(f"{t:.6f}" for t in bang.switches)
+        was = ", ".join(f"{t:.6f}" for t in mesh)
+        parts.append(f"{bang.name} {arcs} at {at} s (mesh estimate {was} s)")
+    miss = ", ".join(f"{n} {v:.1e}" for n, v in switching.terminal_miss.items())
+    status = "" if switching.success else f"; NOT converged: {switching.message}"
+    return [
+        f"exact switching (bang-bang; shooting on the exact model): {'; '.join(parts)}; T = {switching.t_final:.6f} s "
+        f"(mesh {switching.mesh_t_final:.6f} s); terminal miss {miss or 'none'}{status}",
+        "  note: the mesh can only switch at its nodes; the interval at an intermediate level is its approximation "
+        "of a switch inside it, which the shooting places exactly",
+    ]

@@ -8,8 +8,10 @@ from typing import Any
 
 from ocp import Solution, SolveFailed, replay
 from ocp.multistart import MultiStartResult
+from ocp.refine import Refinement
 from ocp.replay import certify
 from ocp.solve import plain_guess
+from ocp.switching import ExactSwitching
 
 from ..files import write_json
 from ..plots.solutions import plot_solution
@@ -20,8 +22,10 @@ from .answer import (
     STATUS_NOTES,
     answer_line,
     eccentric_note,
+    refinement_lines,
     replay_warning,
     stage_lines,
+    switching_lines,
     verdict_line,
 )
 
@@ -31,6 +35,8 @@ def finish(
     solution: Solution,
     extra: dict[str, Any] | None = None,
     multistart: MultiStartResult | None = None,
+    refinement: Refinement | None = None,
+    switching: ExactSwitching | None = None,
 ) -> int:
     """Replay ``solution``, print its report, and write ``--save``, ``--json`` and ``--plot`` when asked.
 
@@ -42,16 +48,25 @@ def finish(
     An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
     *uncertified*: the verdict says so, a line ``kneeocp: uncertified: ...`` goes to stderr, the JSON has
     ``certified: false`` and the misses, and the exit status is 1; the files asked for are still written, for
-    inspection (docs/decisions.md#hostile-inputs)."""
+    inspection (docs/decisions.md#hostile-inputs). A ``refinement`` (``solve --refine``) that does not meet its
+    accuracy makes the optimum uncertified too; ``switching`` (a bang-bang optimum's exact switch times) is reported
+    beside the mesh's answer."""
     report = replay(solution)
     summary = solution_summary(solution, report)
     misses = certify(report, solution.problem.terminal)
+    if refinement is not None:
+        summary["refinement"] = refinement.describe()
+        if not refinement.certified:
+            misses.append(f"misses the accuracy asked for: {refinement.reason}")
+    if switching is not None:
+        summary["switching"] = switching.describe()
     summary["certified"] = not misses
     summary["certification"] = "; ".join(misses) if misses else "the replay meets the terminal conditions"
     if extra:
         summary.update(extra)
     quiet = bool(getattr(args, "quiet", False))
     lines = _body(args, solution, summary, multistart)
+    lines += [f"  {line}" for line in refinement_lines(refinement) + switching_lines(switching)]
     warnings = _warnings(solution, summary)
     print(answer_line(solution, summary))
     if not quiet:

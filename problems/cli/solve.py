@@ -7,6 +7,8 @@ from typing import Any
 
 from ocp import OcpProblem, SolveFailed, solve
 from ocp.multistart import solve_multistart
+from ocp.refine import Accuracy, refine
+from ocp.switching import shoot_switches
 
 from ..plots.style import DEGREES_HELP
 from ..registry import PROBLEMS, ProblemEntry, guesses
@@ -22,6 +24,7 @@ from .solve_options import (
     ipopt_log,
     model_option,
     nodes_option,
+    positive_float,
     problem_settings,
     scheme_option,
     settings_options,
@@ -86,6 +89,31 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
         help="write a figure of the optimum and its replay (.png, .pdf or .svg); default: not drawn",
     )
     p.add_argument("--degrees", "--plot-degrees", dest="plot_degrees", action="store_true", help=DEGREES_HELP)
+    p.add_argument(
+        "--refine",
+        action="store_true",
+        help="refine the mesh (and narrow the model's smoothing) until the exact-model replay follows the optimiser "
+        "within --accuracy over the whole motion; uncertified, exit 1, if it cannot (docs/decisions.md#refinement)",
+    )
+    p.add_argument(
+        "--accuracy",
+        type=positive_float,
+        default=Accuracy.limit_state,
+        metavar="RAD",
+        help="[rad] with --refine: how far the replay's phi may stray from the optimiser's",
+    )
+    p.add_argument(
+        "--state-accuracy",
+        type=positive_float,
+        default=Accuracy.relative,
+        metavar="FRACTION",
+        help="[-] with --refine: how far every other state may stray, as a fraction of its scale (Ft: 1000 N, ...)",
+    )
+    p.add_argument(
+        "--no-exact-switching",
+        action="store_true",
+        help="skip the shooting on the exact model that places a bang-bang optimum's switch times exactly",
+    )
 
 
 def register(subparsers: Any) -> None:
@@ -118,26 +146,33 @@ def register(subparsers: Any) -> None:
 
 
 def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, variant: str) -> int:
-    """Solve ``problem`` from ``--starts`` guesses of the registry (default: the problem's own) and report it."""
+    """Solve ``problem`` from ``--starts`` guesses of the registry (default: the problem's own), refine it with
+    ``--refine``, shoot a bang-bang optimum's exact switch times, and report it."""
     check_starts(args)
     check_outputs({"--save": args.save, "--json": args.json}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))
     names = getattr(args, "ignored_parameters", [])
-    ignored = {"ignored_parameters": names} if names else {}
+    extra: dict[str, Any] = {"ignored_parameters": names} if names else {}
+    multistart = None
+    refinement = None
     try:
         with ipopt_log(args):
             if starts == 1 and not entry.always_multistart:
                 solution = solve(problem, options)
             else:
-                result = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
+                multistart = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
+                solution = multistart.best
+                extra = {"multistart": report_multistart(multistart), **extra}
+            if args.refine:
+                refinement = refine(solution, Accuracy(args.accuracy, args.state_accuracy), problem=problem)
+                solution = refinement.solution
     except SolveFailed as exc:
         return failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    if starts == 1 and not entry.always_multistart:
-        return finish(args, solution, ignored)
-    return finish(args, result.best, {"multistart": report_multistart(result), **ignored}, multistart=result)
+    switching = None if args.no_exact_switching else shoot_switches(solution, problem)
+    return finish(args, solution, extra, multistart=multistart, refinement=refinement, switching=switching)
 
 
 def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:
