@@ -47,13 +47,25 @@ class ProblemFactory(Protocol):
 
 
 @dataclass(frozen=True)
+class Headline:
+    """What a study's answer line reports of each solve: a row's ``column`` in ``unit``, in ``words``, the better
+    value the larger one if ``maximize``."""
+
+    column: str
+    unit: str
+    words: str
+    maximize: bool
+
+
+@dataclass(frozen=True)
 class ProblemEntry:
     """One registered problem: its factory, the sense of its objective, its mesh grading and default guesses.
 
     ``build(model, params, variant, t_final, settings)`` returns the :class:`~ocp.OcpProblem` (see
     :class:`ProblemFactory`); ``grading(variant)`` is the
     first/last interval length ratio of its mesh; ``first_guesses(variant)`` the guesses a default solve tries;
-    ``always_multistart`` says that even one start is reported as a multi-start (max-force always was).
+    ``always_multistart`` says that even one start is reported as a multi-start (max-force always was);
+    ``headline`` what the studies' answer lines report.
     """
 
     name: str
@@ -63,6 +75,7 @@ class ProblemEntry:
     grading: Callable[[str], float]
     first_guesses: Callable[[str], list[Any]]
     always_multistart: bool
+    headline: Headline
 
     def default_starts(self, variant: str) -> int:
         """The number of starts of a default solve: every one of :attr:`first_guesses`."""
@@ -103,6 +116,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             grading=lambda variant: 1.0,
             first_guesses=lambda variant: ["simulation"],
             always_multistart=False,
+            headline=Headline("final_time", "s", "the extension time T", maximize=False),
         ),
         "max-force": ProblemEntry(
             name="max-force",
@@ -112,6 +126,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             grading=lambda variant: 1.0 if variant == "impulse" else 10.0,
             first_guesses=lambda variant: list(guess_controls(variant)),
             always_multistart=True,
+            headline=Headline("peak_tendon_force", "N", "the peak tendon force", maximize=True),
         ),
     }
 )

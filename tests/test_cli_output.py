@@ -279,7 +279,8 @@ def test_convergence_says_what_it_wrote_and_its_table_has_units(capsys, tmp_path
     code, lines, _ = _run(capsys, *args)
     assert code == 0
     assert f"wrote {tmp_path / 'convergence.csv'}" in lines and f"wrote {tmp_path / 'convergence.json'}" in lines
-    header = lines[0].split()
+    assert lines[0].startswith("The extension time T on the minimal model: ")  # the answer leads
+    header = lines[1].split()
     for cell in ("nodes", "final_time", "objective", "solve_seconds", "replay_final_angle_error"):
         assert cell in header
     assert "[intervals]" in header and "[s]" in header and "[rad]" in header
@@ -313,8 +314,44 @@ def test_sweep_table_prints_failed_points_in_words(monkeypatch, capsys, tmp_path
     monkeypatch.setattr("problems.cli.studies.plot_sweep", lambda *a: None)
     code, lines, err = _run(capsys, "sweep", "min-time", "--vary", "Bm=0,1", "--out", str(tmp_path))
     assert code == 1
-    assert lines[0].split()[:2] == ["Bm", "[N*s/m]"] and "final_time [s]" in lines[0]
-    assert lines[1].split()[1] == "failed"
+    assert lines[0] == "No point of the sweep converged (0/1 points converged)."
+    assert lines[1].split()[:2] == ["Bm", "[N*s/m]"] and "final_time [s]" in lines[1]
+    assert lines[2].split()[1] == "failed"
     assert f"Bm=0: failed: {WORDS}" in "\n".join(lines)
     assert f"wrote {tmp_path / 'sweep.csv'}" in lines
     assert f"first at Bm=0: failed: {WORDS} (error)" in err
+
+
+# --- the studies lead with their answer too ------------------------------------------------------------------------
+
+
+def test_study_answers_name_the_best_and_worst_with_units():
+    from problems.cli.answer import compare_answer, convergence_answer, sweep_answer
+    from problems.registry import PROBLEMS
+
+    t, f = PROBLEMS["min-time"].headline, PROBLEMS["max-force"].headline
+    rows = [
+        {"model": "complete", "success": True, "final_time": 0.2714, "peak_tendon_force": 1556.0},
+        {"model": "reduced", "success": True, "final_time": 0.2484, "peak_tendon_force": 1575.0},
+        {"model": "minimal", "success": False, "final_time": None, "peak_tendon_force": None},
+    ]
+    assert compare_answer(rows, t, 30) == (
+        "The extension time T: shortest on the reduced model (0.2484 s), longest on the complete model (0.2714 s); "
+        "2/3 models solved at N = 30."
+    )
+    assert compare_answer(rows, f, 30).startswith("The peak tendon force: largest on the reduced model (1575 N)")
+    grid = [{"Bm": 0.0, **rows[1]}, {"Bm": 257.1, **rows[0]}]
+    assert sweep_answer(grid, t, ["Bm"], {"Bm": "N*s/m"}) == (
+        "The extension time T ranges from 0.2484 s (at Bm = 0 N*s/m) to 0.2714 s (at Bm = 257.1 N*s/m) over the "
+        "grid; 2/2 points converged."
+    )
+    conv = {
+        "rows": [
+            {"scheme": "lgr", "nodes": n, "success": True, "final_time": v} for n, v in ((25, 0.2561), (50, 0.25607))
+        ],
+        "schemes": {"lgr": {"smallest_mesh_meeting_replay_tol": 25}},
+    }
+    assert convergence_answer(conv, t, "minimal", 1e-4) == (
+        "The extension time T on the minimal model: 0.25607 s on the finest mesh (lgr, N = 50); lgr: adequate from "
+        "N = 25 (the replay's phi(T) within 0.0001 rad)."
+    )

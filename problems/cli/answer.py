@@ -17,6 +17,8 @@ from ocp.refine import Refinement
 from ocp.solve import stage_label
 from ocp.switching import ExactSwitching
 
+from ..registry import Headline
+
 SWITCH_LEVEL = 0.5
 """An input counts as on at or above this level and off below it, for the switch times of the answer line."""
 
@@ -234,3 +236,68 @@ def switching_lines(switching: ExactSwitching | None) -> list[str]:
         "  note: the mesh can only switch at its nodes; the interval at an intermediate level is its approximation "
         "of a switch inside it, which the shooting places exactly",
     ]
+
+
+def _value(v: float, unit: str) -> str:
+    return f"{v:.5g} {unit}"
+
+
+def _solved(rows: list[dict[str, Any]], column: str) -> list[dict[str, Any]]:
+    return [r for r in rows if r.get("success") and isinstance(r.get(column), int | float) and math.isfinite(r[column])]
+
+
+def compare_answer(rows: list[dict[str, Any]], headline: Headline, nodes: int) -> str:
+    """The first line of ``compare``: the best and worst model by the problem's headline quantity."""
+    good = _solved(rows, headline.column)
+    tail = f"{len(good)}/{len(rows)} models solved at N = {nodes}"
+    if not good:
+        return f"No model was solved ({tail})."
+    ranked = sorted(good, key=lambda r: r[headline.column], reverse=headline.maximize)
+    best, worst = ranked[0], ranked[-1]
+    word = ("largest", "smallest") if headline.maximize else ("shortest", "longest")
+    first = f"{headline.words[0].upper()}{headline.words[1:]}"
+    if len(ranked) == 1:
+        return f"{first}: {_value(best[headline.column], headline.unit)} on the {best['model']} model ({tail})."
+    return (
+        f"{first}: {word[0]} on the {best['model']} model ({_value(best[headline.column], headline.unit)}), "
+        f"{word[1]} on the {worst['model']} model ({_value(worst[headline.column], headline.unit)}); {tail}."
+    )
+
+
+def sweep_answer(rows: list[dict[str, Any]], headline: Headline, names: list[str], units: dict[str, str]) -> str:
+    """The first line of ``sweep``: how the headline quantity moves over the grid, and its extremes."""
+    good = _solved(rows, headline.column)
+    tail = f"{len(good)}/{len(rows)} points converged"
+    if not good:
+        return f"No point of the sweep converged ({tail})."
+
+    def where(r: dict[str, Any]) -> str:
+        return ", ".join(f"{n} = {r[n]:g}{' ' + units[n] if units.get(n) else ''}" for n in names)
+
+    lo = min(good, key=lambda r: r[headline.column])
+    hi = max(good, key=lambda r: r[headline.column])
+    first = f"{headline.words[0].upper()}{headline.words[1:]}"
+    return (
+        f"{first} ranges from {_value(lo[headline.column], headline.unit)} (at {where(lo)}) to "
+        f"{_value(hi[headline.column], headline.unit)} (at {where(hi)}) over the grid; {tail}."
+    )
+
+
+def convergence_answer(result: dict[str, Any], headline: Headline, model: str, replay_tol: float) -> str:
+    """The first line of ``convergence``: the headline value on the finest converged mesh and, per scheme, the
+    smallest mesh whose replay meets the tolerance."""
+    good = _solved(result["rows"], headline.column)
+    if not good:
+        return f"No mesh converged on the {model} model."
+    finest = max(good, key=lambda r: r["nodes"])
+    per = "; ".join(
+        f"{scheme}: adequate from N = {s['smallest_mesh_meeting_replay_tol']}"
+        if s["smallest_mesh_meeting_replay_tol"] is not None
+        else f"{scheme}: no mesh adequate"
+        for scheme, s in result["schemes"].items()
+    )
+    return (
+        f"{headline.words[0].upper()}{headline.words[1:]} on the {model} model: "
+        f"{_value(finest[headline.column], headline.unit)} on the finest mesh ({finest['scheme']}, "
+        f"N = {finest['nodes']}); {per} (the replay's phi(T) within {replay_tol:g} rad)."
+    )

@@ -24,6 +24,7 @@ from ..studies.spec import StudySpec
 from ..studies.sweep import CONFIG, JOURNAL, point_errors, run_sweep, status_words
 from ..studies.sweep_workers import SCHEDULER_TIMEOUT, SweepError
 from ..summary import COLUMN_UNITS, REPLAY_COLUMNS, column_header, objective_unit
+from .answer import compare_answer, convergence_answer, sweep_answer
 from .arguments import MODEL_CHOICES, ignored_sets, parse_sets
 from .errors import CliError, CliFailure
 from .formatting import RawDescriptionFormatter
@@ -296,6 +297,7 @@ def _compare(args: argparse.Namespace) -> int:
         folders={"--out": out},
     )
     rows, sols = compare(spec, models)
+    print(compare_answer(rows, spec.entry.headline, spec.nodes))
     _print_table(rows, COMPARE_COLUMNS, _units(spec), ("model",))
     write_table(out / "compare.csv", COMPARE_COLUMNS, rows)
     write_study_json(out / "compare.json", {"spec": asdict(spec), "rows": rows})
@@ -317,6 +319,7 @@ def _convergence(args: argparse.Namespace) -> int:
         folders={"--out": out},
     )
     res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
+    print(convergence_answer(res, spec.entry.headline, model, args.replay_tol))
     _print_table(res["rows"], CONVERGENCE_COLUMNS, _units(spec), ("scheme", "nodes"))
     for scheme, s in res["schemes"].items():
         orders = ", ".join(_fmt(o) for o in s["observed_orders"]) or "-"
@@ -390,6 +393,7 @@ def _sweep(args: argparse.Namespace) -> int:
     except SweepError as exc:
         raise CliFailure(str(exc)) from None
     names = [n for n, _ in varies]
+    print(sweep_answer(rows, spec.entry.headline, names, _units(spec, names)))
     _print_table(rows, (*names, *SWEEP_SHOWN), _units(spec, names), tuple(names))
     plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label, spec, model)
     failed = sum(not r.get("success") for r in rows)

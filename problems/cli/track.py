@@ -217,5 +217,10 @@ def _export(args: argparse.Namespace) -> int:
     solution = load_solution(args.file)
     out = args.out or str(Path(args.file).with_suffix(f".{args.format}"))
     check_outputs({"--out": out}, inputs={"export FILE": args.file})
-    print(f"wrote {export_solution(solution, out, args.format)}")
+    path = export_solution(solution, out, args.format)
+    what = "an OpenSim storage file (angles in degrees)" if args.format == "sto" else "CSV (SI units)"
+    print(
+        f"The {solution.problem.name} solution of the {solution.model.name} model ({solution.t_final:.4g} s on "
+        f"{solution.n_intervals} intervals) is in {path}, as {what}."
+    )
     return 0

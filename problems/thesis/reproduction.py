@@ -164,6 +164,14 @@ def reproduce(
         results.append(res)
     total = time.perf_counter() - started
     by_number = {r["run"]: r for r in results}
+    targets = [r for r in results if run_table[r["run"]].values and r["target"]]
+    inside = [r for r in targets if not r["error"] and all(row["passes"] is not False for row in r["rows"])]
+    print(
+        f"{len(inside)} of {len(targets)} target runs of the thesis' Chapter VII match its tables within the bar "
+        f"(1 % Max V and Max Ft, 2 mrad extension); run 4 is not a target (erratic, see docs/model.md). "
+        f"Simulated {len(results)} runs in {total:.1f} s.\n",
+        file=out,
+    )
     for table, title in (
         ("7.1", "Table 7.1: passive runs"),
         ("7.2", "Table 7.2: active runs (burst 0-0.2 s)"),
@@ -172,13 +180,7 @@ def reproduce(
         _print_table(title, [r for r in results if r["table"] == table], out)
     _print_reconstructed([r for r in results if r["table"] == "7.4"], by_number, out)
 
-    targets = [r for r in results if run_table[r["run"]].values and r["target"]]
-    inside = [r for r in targets if not r["error"] and all(row["passes"] is not False for row in r["rows"])]
-    print(
-        f"\n{len(inside)} of {len(targets)} target runs within the bar (1 % Max V and Max Ft, 2 mrad extension); "
-        f"run 4 is not a target (erratic, see docs/model.md). Simulated {len(results)} runs in {total:.1f} s.",
-        file=out,
-    )
+    print(f"\n{len(inside)} of {len(targets)} target runs within the bar.", file=out)
     for r in results:
         del r["row_objects"]
     write_json(out_path / "comparison.json", {"runs": results})
