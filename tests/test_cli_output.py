@@ -156,6 +156,30 @@ def test_max_force_answer_explains_ft_above_fmax_and_warns_of_a_far_replay(max_f
     assert "multi-start: 4/4 starts converged" in text
 
 
+def test_max_force_explains_graded_levels_and_warns_of_a_dip(max_force_output):
+    # N = 40 (measured): n graded on 4 intervals, the interpolant dips to -5.7e-4 rad between points
+    text = "\n".join(max_force_output[1])
+    assert re.search(
+        r"note: n takes intermediate levels on [4-9] of 40 intervals \(between [0-9.]+ and [0-9.]+ s\)", text
+    )
+    assert "warning: the optimiser's trajectory dips to phi = -" in text and "--refine splits those intervals" in text
+
+
+def test_idle_note_only_for_a_wait_at_rest():
+    from types import SimpleNamespace
+
+    from problems.cli.answer import idle_note
+
+    t = np.linspace(0.0, 1.0, 11)
+    u = np.array([[0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0]])
+    rest = SimpleNamespace(u=u, t=t, t_final=1.0, states={"phi_dot": np.zeros(11)})
+    assert idle_note(rest).startswith("every input is off for the first 0.300 s, while the leg hangs at rest")
+    moving = SimpleNamespace(u=u, t=t, t_final=1.0, states={"phi_dot": np.full(11, -0.1)})
+    assert idle_note(moving) is None  # not at rest: the wait is not idle
+    on = SimpleNamespace(u=1.0 - u, t=t, t_final=1.0, states={"phi_dot": np.zeros(11)})
+    assert idle_note(on) is None
+
+
 def test_no_python_repr_of_a_guess_in_the_output(max_force_output):
     text = "\n".join(max_force_output[1])
     assert not any(s in text for s in ("array(", "Burst(", "PiecewiseConstant(", "np.float64"))

@@ -169,7 +169,7 @@ def replay_warning(replay_summary: dict[str, Any]) -> str | None:
     return (
         f"the exact-model replay strays up to {err:.2e} rad ({math.degrees(err):.2f} deg) from the optimiser's "
         f"angle (more than {REPLAY_WARN_RAD:g} rad): the optimum's motion is only approximately what the exact "
-        "model does with this excitation; a finer mesh (--nodes) narrows the gap"
+        "model does with this excitation; --refine (or a finer --nodes) narrows the gap"
     )
 
 
@@ -187,6 +187,57 @@ def eccentric_note(solution: Solution, peak: float) -> str | None:
         fv = float(solution.output("Fv", np.array([t_peak]))[0])
         text += f" (Fv = {fv:.2f} at the peak)"
     return text + ", plus the passive forces"
+
+
+IDLE_SHARE = 0.05
+"""An input off for more than this share of ``T`` from the start, while the leg hangs at rest, gets the idle note."""
+
+DIP_RAD = 1e-7
+"""[rad] The optimiser's interpolated ``φ`` below ``−DIP_RAD`` between collocation points gets a warning."""
+
+
+def idle_note(solution: Solution) -> str | None:
+    """Why an optimum may start with every input off: the leg hangs at rest, so the wait changes nothing."""
+    lows = solution.u.max(axis=0) < 1e-3
+    if not lows[0]:
+        return None
+    k = int(np.argmin(lows)) if not lows.all() else lows.size
+    wait = float(solution.t[k])
+    speed = solution.states.get("phi_dot")
+    if wait <= IDLE_SHARE * solution.t_final or speed is None or np.max(np.abs(speed[: k + 1])) > 1e-6:
+        return None
+    return (
+        f"every input is off for the first {wait:.3f} s, while the leg hangs at rest: that wait changes nothing "
+        f"(the same motion could start at once and peak {wait:.3f} s earlier); only the tie-break term on T "
+        "discourages it, weakly, so the peak's time is not unique"
+    )
+
+
+def graded_note(solution: Solution) -> str | None:
+    """What intermediate input levels mean when they are more than the single interval of a switch."""
+    u = solution.u
+    mid = (u > 1e-3) & (u < 1 - 1e-3)
+    counts = mid.sum(axis=1)
+    if counts.max() <= 3:
+        return None
+    i = int(np.argmax(counts))
+    name = solution.model.input_names[i]
+    span = solution.t[np.flatnonzero(mid[i])]
+    return (
+        f"{name} takes intermediate levels on {int(counts[i])} of {solution.n_intervals} intervals (between "
+        f"{span[0]:.3f} and {span[-1]:.3f} s): the optimum grades the excitation there instead of switching it, "
+        "resolved only to the mesh's interval length (--refine checks it against the exact model)"
+    )
+
+
+def dip_warning(min_angle: float) -> str | None:
+    """A warning when the optimiser's own ``φ`` dips below 0 between collocation points."""
+    if not min_angle < -DIP_RAD:
+        return None
+    return (
+        f"the optimiser's trajectory dips to phi = {min_angle:.2e} rad between collocation points (phi >= 0 holds "
+        "at the points only); --refine splits those intervals until the dip is gone"
+    )
 
 
 def refinement_lines(refinement: Refinement | None) -> list[str]:

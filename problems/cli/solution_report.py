@@ -21,7 +21,10 @@ from .answer import (
     REPLAY_NOTE,
     STATUS_NOTES,
     answer_line,
+    dip_warning,
     eccentric_note,
+    graded_note,
+    idle_note,
     refinement_lines,
     replay_warning,
     stage_lines,
@@ -134,13 +137,15 @@ def _body(
     eccentric = eccentric_note(solution, summary["peak_tendon_force"])
     if eccentric and solution.problem.name.startswith("max-force"):
         lines.append(f"  note: {eccentric}")
+    lines += [f"  note: {note}" for note in (idle_note(solution), graded_note(solution)) if note]
     return lines
 
 
 def _warnings(solution: Solution, summary: dict[str, Any]) -> list[str]:
     """What went wrong without failing the solve: the guard's notes, a replay far from the optimiser."""
     far = replay_warning(summary["replay"])
-    return [*solution.notes, *([far] if far else [])]
+    dip = dip_warning(summary["min_angle"])
+    return [*solution.notes, *(w for w in (dip, far) if w)]
 
 
 def _side(value: float | None, none: str) -> str:
