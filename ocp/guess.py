@@ -30,6 +30,17 @@ unreachable (a clear error), tighter than the guess' own 1e-3 rad so that a targ
 "solved" with a replay that stops short (see docs/decisions.md#reach-tolerance)."""
 
 
+class UnreachableByBurst(ValueError):
+    """No full-excitation burst of up to 0.6 s brings the leg within :data:`REACH_TOL` of the target angle; the
+    closest burst (``control``) reached ``closest`` [rad]. Not yet a proof that no input can: ``ocp.solve`` then
+    solves the reachability problem (:mod:`ocp.reach`)."""
+
+    def __init__(self, message: str, closest: float, control: Inputs) -> None:
+        super().__init__(message)
+        self.closest = closest
+        self.control = control
+
+
 @dataclass(frozen=True)
 class GuessRun:
     """The forward simulation behind a guess: trajectory, the inputs simulated, ``T`` and a description."""
@@ -184,9 +195,11 @@ def guess_run(prob: OcpProblem, control: AnyInputs = None) -> GuessRun:
             # stopped short of the target: confirm that a longer burst gets there (the guess itself is kept)
             _, fc, closest = secant(0.2, ra[0] - target, tb, best, REACH_TOL / 10)
             if fc > REACH_TOL:
-                raise ValueError(
+                raise UnreachableByBurst(
                     f"unreachable target: phi = {target:g} rad is not reached with full activation for up to "
-                    f"0.6 s (closest {closest[0]:.5f} rad); check the parameters"
+                    f"0.6 s (closest {closest[0]:.5f} rad); check the parameters",
+                    closest[0],
+                    closest[2].control,
                 )
         hi = tb
         _, t_min, traj = best

@@ -154,6 +154,36 @@ class MaximizeFinalOutput(Objective):
 
 
 @dataclass(frozen=True)
+class MinimizeFinalOutput(Objective):
+    """Minimise a state or output at the final time: the reachability question "how far can the leg get"
+    (``φ(T)`` minimised, :mod:`ocp.reach`)."""
+
+    name: str
+    kind: ClassVar[str] = "min_final_value"
+
+    @property
+    def maximize(self) -> bool:
+        return False
+
+    def value(self, q: Quantities) -> Any:
+        return q.final(self.name)
+
+    def scale(self, q: Quantities) -> float:
+        return q.scale(self.name)
+
+    def quantities(self) -> tuple[str, ...]:
+        return (self.name,)
+
+    def guess_final_time(self, value_at: Any, times: np.ndarray) -> float | None:
+        """The time the simulated quantity is smallest."""
+        vals = np.array([value_at(self.name, t) for t in times])
+        return float(times[int(np.argmin(vals))])
+
+    def describe(self) -> str:
+        return f"minimise {self.name}(T)"
+
+
+@dataclass(frozen=True)
 class Reference:
     """A signal sampled at times ``t`` [s] (strictly increasing), linear between samples, held outside them."""
 
@@ -272,7 +302,7 @@ class WeightedSum(Objective):
 
 
 OBJECTIVES: dict[str, type[Objective]] = {
-    cls.kind: cls for cls in (MinimizeFinalTime, MaximizeFinalOutput, Lagrange, WeightedSum)
+    cls.kind: cls for cls in (MinimizeFinalTime, MaximizeFinalOutput, MinimizeFinalOutput, Lagrange, WeightedSum)
 }
 """Every objective by its JSON ``kind``."""
 

@@ -18,10 +18,12 @@ import numpy as np
 
 from .backoff import guard_hyperextension
 from .collocation import input_bounds, transcribe
-from .guess import GuessSpec, WarmStart, as_guess
+from .guess import REACH_TOL, GuessSpec, SimulatedGuess, UnreachableByBurst, WarmStart, as_guess
 from .mesh import MeshLayout, adapted_mesh
 from .options import CollocationOptions
 from .problem import OcpProblem
+from .reach import Unreachable, reachability_problem
+from .replay import replay
 from .solution import Solution, SolveFailed, Stage
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
@@ -135,10 +137,60 @@ def solve(problem: OcpProblem, options: CollocationOptions | None = None, guess:
     ``CollocationOptions(ipopt=IpoptSettings(print_level=0))``. Nothing else is printed.
     """
     options = options or CollocationOptions()
-    solution = solve_by_continuation(problem, options, as_guess(guess))
+    try:
+        solution = solve_by_continuation(problem, options, as_guess(guess))
+    except UnreachableByBurst as exc:
+        solution = _solve_past_the_burst_search(problem, options, exc)
     if options.guard_hyperextension:
         solution = guard_hyperextension(solution, warm_resolve)
     return solution
+
+
+def _solve_past_the_burst_search(problem: OcpProblem, options: CollocationOptions, exc: UnreachableByBurst) -> Solution:
+    """No burst reaches the target: solve the reachability problem (:mod:`ocp.reach`) from the closest burst, then
+    the problem itself from its optimum if that reaches the target, else raise :class:`~ocp.reach.Unreachable`."""
+    reach = reachability_problem(problem)
+    try:
+        closest = solve(reach, options, SimulatedGuess(exc.control))
+    except SolveFailed as failed:
+        raise SolveFailed(
+            f"{exc}; the reachability problem (the smallest phi any input reaches) did not converge either: "
+            f"{failed.status}",
+            failed.status,
+            failed.iterations,
+            failed.iterate,
+            failed.wall_time_s,
+        ) from None
+    name = problem.model.limit_state
+    unit = problem.model.unit(name)
+    target = float(problem.terminal[name])
+    best = replay(closest).min_phi
+    if best > target + REACH_TOL:
+        known, how = (
+            (best, f"the reachability optimum, at T = {closest.t_final:.4f} s")
+            if best < exc.closest
+            else (exc.closest, "the longest full-excitation burst, 0.6 s")
+        )
+        raise Unreachable(
+            f"unreachable as far as the solver can tell: the closest any input found gets is {name} = {known:.5f} "
+            f"{unit} ({how}); the reachability problem (min {name}(T) over every excitation in [0, 1] and T up to "
+            f"{reach.final_time.upper:g} s, a local optimum) ended {closest.status} at {name}(T) = "
+            f"{closest.objective:.2e} {unit} on the smoothed model and {best:.5f} {unit} on the exact model's "
+            f"replay; the target is {name} = {target:g} {unit}",
+            closest.iterations,
+            {"X": closest.x_points, "U": closest.u, "T": closest.t_final, "objective": closest.objective},
+            closest.wall_time_s,
+            known,
+        )
+    solution = solve_by_continuation(problem, options, WarmStart(closest))
+    return replace(
+        solution,
+        notes=(
+            *solution.notes,
+            f"no burst reached the target ({exc.closest:.5f} rad): started "
+            f"from the reachability optimum, which does (phi = {best:.2e} rad)",
+        ),
+    )
 
 
 RESOLVE_ACCEPTABLE_ITER = 3

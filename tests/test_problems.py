@@ -11,6 +11,7 @@ import pytest
 
 from dynamics import Burst, KneeParameters, get_model, simulate
 from ocp import CollocationOptions, GradedMesh, IpoptSettings, replay, solve
+from ocp.reach import Unreachable
 from problems.max_force import guess_controls, max_tendon_force
 from problems.min_time import min_time_extension
 
@@ -67,15 +68,19 @@ def test_min_time_control_is_bang_bang(min_time_solution):
 
 
 def test_unreachable_target_is_a_clear_error():
+    # no burst lifts the leg with Fmax = 100 N; the reachability optimum (ocp.reach) gets to 1.343 rad at T = 1 s
     weak = KneeParameters(Fmax=100.0)
-    with pytest.raises(ValueError, match="unreachable target"):
+    with pytest.raises(Unreachable, match=r"the closest any input found gets is phi = 1\.34\d+ rad"):
         solve(min_time_extension("minimal", weak), OPTIONS)
 
 
+@pytest.mark.slow
 def test_barely_unreachable_target_is_not_solved():
     # complete model, Bm = 300: the best burst stops 0.58 mrad short of extension (within the guess' own 1e-3
-    # rad stopping tolerance); solving anyway gave "optima" whose replays stopped 3-32 mrad short
-    with pytest.raises(ValueError, match=r"unreachable target.*closest 0\.000[4-7]\d rad"):
+    # rad stopping tolerance); solving anyway gave "optima" whose replays stopped 3-32 mrad short. The
+    # reachability problem's optimum claims phi(T) = 0 on the smoothed model but replays to 0.012 rad: the burst
+    # stays the closest approach found
+    with pytest.raises(Unreachable, match=r"closest any input found gets is phi = 0\.000[4-7]\d rad \(the longest"):
         solve(min_time_extension("complete", KneeParameters(Bm=300.0)), OPTIONS)
 
 
