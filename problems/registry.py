@@ -49,12 +49,14 @@ class ProblemFactory(Protocol):
 @dataclass(frozen=True)
 class Headline:
     """What a study's answer line reports of each solve: a row's ``column`` in ``unit``, in ``words``, the better
-    value the larger one if ``maximize``."""
+    value the larger one if ``maximize``; ``exact`` the column of its exact-model value, reported instead where
+    every row has one (the shot bang-bang ``T``: the same whatever mesh or start found the optimum)."""
 
     column: str
     unit: str
     words: str
     maximize: bool
+    exact: str | None = None
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             grading=lambda variant: 1.0,
             first_guesses=lambda variant: ["simulation"],
             always_multistart=False,
-            headline=Headline("final_time", "s", "the extension time T", maximize=False),
+            headline=Headline("final_time", "s", "the extension time T", maximize=False, exact="exact_final_time"),
         ),
         "max-force": ProblemEntry(
             name="max-force",

@@ -5,14 +5,16 @@ from __future__ import annotations
 from typing import Any
 
 from dynamics import get_model
-from ocp import SolveFailed, replay
+from ocp import OcpProblem, SolveFailed, replay
 from ocp.replay import ReplayReport
 from ocp.solution import Solution
+from ocp.switching import shoot_switches
 
 from .settings import effort_integral, effort_weight
 
 COLUMN_UNITS = {
     "final_time": "s",
+    "exact_final_time": "s",
     "peak_tendon_force": "N",
     "solve_seconds": "s",
     "wall_seconds": "s",
@@ -92,6 +94,7 @@ def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | N
             message=str(error),
             iterations=error.iterations,
             final_time=None,
+            exact_final_time=None,
             peak_tendon_force=None,
             objective=None,
             solve_seconds=None,
@@ -109,6 +112,7 @@ def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | N
         message="",
         iterations=summary["iterations"],
         final_time=summary["final_time"],
+        exact_final_time=_exact_final_time(summary),
         peak_tendon_force=summary["peak_tendon_force"],
         objective=summary["objective"],
         solve_seconds=summary["solve_seconds"],
@@ -121,8 +125,28 @@ def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | N
     return row
 
 
-def solution_row(model: str, solution: Solution | None, error: SolveFailed | None, seconds: float) -> dict[str, Any]:
-    """:func:`study_row` of ``solution`` replayed on the exact model (or of the failure ``error``)."""
+def _exact_final_time(summary: dict[str, Any]) -> float | None:
+    """``T`` of the exact-model shooting of a bang-bang optimum (``summary["switching"]``), if it converged."""
+    exact = summary.get("switching")
+    return float(exact["t_final"]) if exact and exact["success"] else None
+
+
+def solution_row(
+    model: str,
+    solution: Solution | None,
+    error: SolveFailed | None,
+    seconds: float,
+    problem: OcpProblem | None = None,
+) -> dict[str, Any]:
+    """:func:`study_row` of ``solution`` replayed on the exact model (or of the failure ``error``). Given the
+    ``problem`` solved (before any back-off of the guard), a bang-bang optimum's switch times are also shot on
+    the exact model (:mod:`ocp.switching`): ``exact_final_time``, the same whatever mesh or start found the
+    optimum (docs/decisions.md#refinement)."""
     if solution is None:
         return study_row(model, None, error, seconds)
-    return study_row(model, solution_summary(solution, replay(solution)), None, seconds)
+    summary = solution_summary(solution, replay(solution))
+    if problem is not None:
+        exact = shoot_switches(solution, problem)
+        if exact is not None:
+            summary["switching"] = exact.describe()
+    return study_row(model, summary, None, seconds)

@@ -74,3 +74,36 @@ def test_shooting_hits_full_extension_on_the_exact_model(minimal_optimum):
     assert abs(exact.switch_times["n"][0] - exact.mesh_switches[0][0]) < 5e-5
     assert exact.objective == pytest.approx(exact.t_final, rel=1e-15)  # min-time: the objective is T
     assert exact.describe()["switch_times"] == {"n": [exact.switch_times["n"][0]]}
+
+
+@pytest.mark.slow
+def test_the_exact_time_is_the_same_from_a_cold_and_a_warm_start():
+    # complete model, default mesh: cold T = 0.27143678 s, warm-started from the Bm = 100 N*s/m optimum (what a
+    # sweep does) T = 0.27139100 s, 1.7e-4 relative apart; shot on the exact model both give 0.2713624 s
+    from dynamics import KneeParameters
+
+    options = CollocationOptions(ipopt=IpoptSettings(print_level=0))
+    problem = min_time_extension("complete")
+    cold = solve(problem, options)
+    warm = solve(problem, options, solve(min_time_extension("complete", KneeParameters(Bm=100.0)), options))
+    assert abs(cold.t_final - warm.t_final) > 1e-5  # the mesh optima differ (measured 4.6e-5 s)
+    exact_cold, exact_warm = shoot_switches(cold, problem), shoot_switches(warm, problem)
+    assert exact_cold.success and exact_warm.success
+    assert exact_cold.t_final == pytest.approx(exact_warm.t_final, rel=1e-9)  # measured 2.6e-10
+    assert exact_cold.t_final == pytest.approx(0.2713624, abs=1e-7)
+
+
+def test_study_answers_report_the_exact_time_when_every_row_has_one():
+    from problems.cli.answer import compare_answer
+    from problems.registry import PROBLEMS
+
+    rows = [
+        {"model": "complete", "success": True, "final_time": 0.271437, "exact_final_time": 0.2713624},
+        {"model": "minimal", "success": True, "final_time": 0.256069, "exact_final_time": 0.2560707},
+    ]
+    assert compare_answer(rows, PROBLEMS["min-time"].headline, 100) == (
+        "The extension time T (exact model): shortest on the minimal model (0.25607 s), longest on the complete "
+        "model (0.27136 s); 2/2 models solved at N = 100."
+    )
+    rows[1]["exact_final_time"] = None  # one row without: the mesh's T for all
+    assert "(0.27144 s)" in compare_answer(rows, PROBLEMS["min-time"].headline, 100)

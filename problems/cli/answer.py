@@ -8,6 +8,7 @@ number.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -297,8 +298,17 @@ def _solved(rows: list[dict[str, Any]], column: str) -> list[dict[str, Any]]:
     return [r for r in rows if r.get("success") and isinstance(r.get(column), int | float) and math.isfinite(r[column])]
 
 
+def _reported(rows: list[dict[str, Any]], headline: Headline) -> Headline:
+    """``headline`` on its exact column when every converged row has an exact value, else as it is."""
+    good = [r for r in rows if r.get("success")]
+    if headline.exact and good and len(_solved(good, headline.exact)) == len(good):
+        return replace(headline, column=headline.exact, words=f"{headline.words} (exact model)")
+    return headline
+
+
 def compare_answer(rows: list[dict[str, Any]], headline: Headline, nodes: int) -> str:
     """The first line of ``compare``: the best and worst model by the problem's headline quantity."""
+    headline = _reported(rows, headline)
     good = _solved(rows, headline.column)
     tail = f"{len(good)}/{len(rows)} models solved at N = {nodes}"
     if not good:
@@ -317,6 +327,7 @@ def compare_answer(rows: list[dict[str, Any]], headline: Headline, nodes: int) -
 
 def sweep_answer(rows: list[dict[str, Any]], headline: Headline, names: list[str], units: dict[str, str]) -> str:
     """The first line of ``sweep``: how the headline quantity moves over the grid, and its extremes."""
+    headline = _reported(rows, headline)
     good = _solved(rows, headline.column)
     tail = f"{len(good)}/{len(rows)} points converged"
     if not good:
@@ -337,6 +348,7 @@ def sweep_answer(rows: list[dict[str, Any]], headline: Headline, names: list[str
 def convergence_answer(result: dict[str, Any], headline: Headline, model: str, replay_tol: float) -> str:
     """The first line of ``convergence``: the headline value on the finest converged mesh and, per scheme, the
     smallest mesh whose replay meets the tolerance."""
+    headline = _reported(result["rows"], headline)
     good = _solved(result["rows"], headline.column)
     if not good:
         return f"No mesh converged on the {model} model."

@@ -53,6 +53,7 @@ COMPARE_COLUMNS = (
     "success",
     "status",
     "final_time",
+    "exact_final_time",
     "peak_tendon_force",
     "objective",
     "iterations",
@@ -66,6 +67,7 @@ CONVERGENCE_COLUMNS = (
     "nodes",
     "success",
     "final_time",
+    "exact_final_time",
     "objective",
     "iterations",
     "solve_seconds",
@@ -73,7 +75,15 @@ CONVERGENCE_COLUMNS = (
 )
 """Columns of ``convergence.csv`` and of its printed table."""
 
-SWEEP_SHOWN = ("status", "final_time", "objective", "iterations", "replay_final_angle", "replay_min_angle")
+SWEEP_SHOWN = (
+    "status",
+    "final_time",
+    "exact_final_time",
+    "objective",
+    "iterations",
+    "replay_final_angle",
+    "replay_min_angle",
+)
 """Columns of the printed sweep table after the varied parameters (``sweep.csv`` has all of them)."""
 
 SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep.png", JOURNAL, CONFIG)

@@ -21,7 +21,7 @@ def compare(spec: StudySpec, models: list[str] | None = None) -> tuple[list[dict
         started = time.perf_counter()
         try:
             sol, _ = solve_spec(spec, name, params)
-            rows.append(solution_row(name, sol, None, time.perf_counter() - started))
+            rows.append(solution_row(name, sol, None, time.perf_counter() - started, spec.build(name, params)))
             sols[name] = sol
         except SolveFailed as exc:
             rows.append(solution_row(name, None, exc, time.perf_counter() - started))

@@ -53,7 +53,7 @@ def convergence(
             started = time.perf_counter()
             try:
                 sol, _ = solve_spec(s, model, params)
-                row = solution_row(model, sol, None, time.perf_counter() - started)
+                row = solution_row(model, sol, None, time.perf_counter() - started, s.build(model, params))
             except SolveFailed as exc:
                 row = solution_row(model, None, exc, time.perf_counter() - started)
             row.update(scheme=scheme, nodes=N)

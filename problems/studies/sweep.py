@@ -47,6 +47,7 @@ VALUE_COLUMNS = (
     "success",
     "status",
     "final_time",
+    "exact_final_time",
     "objective",
     "peak_tendon_force",
     "iterations",
@@ -92,7 +93,7 @@ def solve_point(
     sol: Solution | None = None
     try:
         sol, _ = solve_spec(spec, model, params, warm)
-        row = solution_row(model, sol, None, time.perf_counter() - started)
+        row = solution_row(model, sol, None, time.perf_counter() - started, spec.build(model, params))
     except SolveFailed as exc:
         if warm is not None:  # a warm start that fails gets one cold try before the point counts as failed
             return solve_point(spec, model, point, None)
