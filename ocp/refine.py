@@ -48,9 +48,10 @@ MAX_SPLIT = 4
 """At most this many parts per interval and round."""
 
 OWN_MODEL_SHARE = 0.5
-"""When no interval's local error exceeds its share, the control is also replayed on the optimiser's own smoothed
-model: if that replay stays within this share of the tolerance, the mesh is not the cause and the smoothing is
-narrowed; otherwise the errors add up along the replay and the intervals with the largest local errors are halved."""
+"""A round that misses first replays the control on the optimiser's own smoothed model: if that replay stays within
+this share of the tolerance (and nothing dips below 0), the mesh is not the cause and the smoothing is narrowed;
+otherwise the intervals whose local errors exceed their share are split (or, if none does, the largest halved, as
+their errors add up along the replay)."""
 
 SHARPENING = 10.0
 """When the smoothing, not the mesh, is the cause, every smoothing width is divided by this and the problem
@@ -96,8 +97,9 @@ class RefinementRound:
     """One round: the mesh solved (``n_intervals``), its worst interval by local error (index and error in
     tolerances), the replay's worst deviation over the trajectory in tolerances (``replay_error``; ≤ 1 meets the
     accuracy), the smallest limit state on the optimiser's interpolant and on the replay, the IPOPT iterations and
-    seconds of the solve that produced it, and how many times narrower than the problem's its model's smoothing
-    was."""
+    seconds of the solve that produced it, how many times narrower than the problem's its model's smoothing was,
+    and the control's deviation replayed on that smoothed model (the mesh's share of the miss; 0 when the round
+    met the accuracy). The local errors are only measured when the mesh is to blame (NaN otherwise)."""
 
     n_intervals: int
     worst_interval: int
@@ -109,6 +111,7 @@ class RefinementRound:
     iterations: int
     seconds: float
     smoothing_narrowed: float = 1.0
+    own_model_error: float = 0.0
 
     def describe(self) -> dict[str, Any]:
         return dict(vars(self))
@@ -284,13 +287,19 @@ def refine(
         dipping = dips(current)
         hyper = min_rep < -HYPEREXTENSION_TOLERANCE or bool(dipping.any())
         met = report.success and error <= 1.0 and not hyper
-        local = local_errors(current, accuracy) if not met else np.zeros(current.n_intervals)
-        worst = int(np.argmax(local))
+        # the mesh follows the optimiser's own model (its replay on it stays within a share of the tolerance): the
+        # miss is the smoothing's, and local errors need not be measured
+        own = own_model_error(current, accuracy) if not met else 0.0
+        smoothing_cause = not met and report.success and own <= OWN_MODEL_SHARE and not dipping.any()
+        local = (
+            local_errors(current, accuracy) if not (met or smoothing_cause) else np.full(current.n_intervals, np.nan)
+        )
+        worst = int(np.nanargmax(local)) if np.isfinite(local).any() else -1
         rounds.append(
             RefinementRound(
                 current.n_intervals,
                 worst,
-                float(local[worst]),
+                float(local[worst]) if worst >= 0 else math.nan,
                 error,
                 state,
                 min_opt,
@@ -298,6 +307,7 @@ def refine(
                 iterations,
                 seconds,
                 SHARPENING**sharpenings,
+                own,
             )
         )
         if met:
@@ -306,25 +316,22 @@ def refine(
         if round_index == max_rounds:
             reason += f"; {max_rounds} refinement rounds spent"
             break
-        parts = parts_to_split(local, dipping, order)
-        layout, change = split_layout(current.mesh, parts), f"the re-solve on {int(parts.sum())} intervals"
-        if not np.any(parts > 1):
-            own = own_model_error(current, accuracy)
-            if own <= OWN_MODEL_SHARE:
-                # the mesh follows the optimiser's own model: the smoothing is the cause, narrow it on the same mesh
-                if sharpenings == max_sharpenings:
-                    reason += (
-                        f"; the mesh is not the cause (the optimiser's own smoothed model replays within {own:.2g} "
-                        f"tolerances) but the smoothing, already narrowed {SHARPENING**sharpenings:g}x"
-                    )
-                    break
-                sharpenings += 1
-                problem = sharpened(problem, SHARPENING)
-                layout, change = current.mesh, f"the re-solve with a {SHARPENING**sharpenings:g}x narrower smoothing"
-            else:
+        if smoothing_cause:
+            if sharpenings == max_sharpenings:
+                reason += (
+                    f"; the mesh is not the cause (the optimiser's own smoothed model replays within {own:.2g} "
+                    f"tolerances) but the smoothing, already narrowed {SHARPENING**sharpenings:g}x"
+                )
+                break
+            sharpenings += 1
+            problem = sharpened(problem, SHARPENING)
+            layout, change = current.mesh, f"the re-solve with a {SHARPENING**sharpenings:g}x narrower smoothing"
+        else:
+            parts = parts_to_split(local, dipping, order)
+            if not np.any(parts > 1):
                 # no interval misses on its own but their errors add up along the replay: halve the largest ones
                 parts[local >= 0.25 * local[worst]] = 2
-                layout, change = split_layout(current.mesh, parts), f"the re-solve on {int(parts.sum())} intervals"
+            layout, change = split_layout(current.mesh, parts), f"the re-solve on {int(parts.sum())} intervals"
         if layout.n_intervals > max_intervals:
             reason += f"; refining to {layout.n_intervals} intervals would exceed the budget of {max_intervals}"
             break
