@@ -136,6 +136,17 @@ def test_export_csv_reads_back(tmp_path: Path) -> None:
     assert m.n_samples == 21 and m.phi[0] == pytest.approx(math.pi / 2)
 
 
+def test_solve_sto_is_the_export_of_its_solution(tmp_path: Path) -> None:
+    sol, sto, exported = tmp_path / "mt.npz", tmp_path / "mt.sto", tmp_path / "exported.sto"
+    argv = ["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--save", str(sol), "--sto", str(sto)]
+    assert main(argv) == 0
+    assert main(["export", str(sol), "--out", str(exported)]) == 0
+    # the header's first line is the file's stem; the rest is the same table
+    assert sto.read_text().splitlines()[1:] == exported.read_text().splitlines()[1:]
+    m = read_motion(sto)  # OpenSim names and degrees: read back as a motion in radians
+    assert m.n_samples == 21 and m.phi[0] == pytest.approx(math.pi / 2)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["burst", "plateau", "two-bursts"])
 def test_synthetic_recovery_minimal(case: str) -> None:

@@ -10,13 +10,14 @@ from ocp import Solution, SolveFailed, Stage, replay
 from ocp.multistart import MultiStartResult
 from ocp.replay import certify
 
+from ..export import export_solution
 from ..files import write_json
 from ..plots.solutions import plot_solution
 from ..summary import solution_summary
 
 
 def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] | None = None) -> int:
-    """Replay ``solution``, print its summary, and write ``--save``, ``--json`` and ``--plot`` when asked.
+    """Replay ``solution``, print its summary, and write ``--save``, ``--json``, ``--sto`` and ``--plot`` when asked.
 
     An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
     *uncertified*: a line ``kneeocp: uncertified: ...`` on stderr, ``certified: false`` and the misses in the JSON,
@@ -58,6 +59,9 @@ def finish(args: argparse.Namespace, solution: Solution, extra: dict[str, Any] |
         print(f"  saved {args.save}")
     if args.json:
         write_json(args.json, summary)
+    if getattr(args, "sto", None):
+        export_solution(solution, args.sto, "sto")
+        print(f"  OpenSim storage {args.sto}")
     if args.plot:
         plot_solution(solution, report, args.plot)
         print(f"  plot {args.plot}")

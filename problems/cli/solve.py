@@ -52,6 +52,7 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tol", type=float, default=1e-8, help="IPOPT's convergence tolerance (scaled NLP units)")
     p.add_argument("--save", metavar="FILE", help="save the solution (.npz)")
     p.add_argument("--json", metavar="FILE", help="write a JSON summary")
+    p.add_argument("--sto", metavar="FILE", help="write the solution as an OpenSim storage file (kneeocp export)")
     p.add_argument("--plot", metavar="FILE", help="write a figure of the optimum and its replay (.png, .pdf or .svg)")
     p.add_argument("--quiet", action="store_true", help="silence IPOPT's iteration log")
 
@@ -73,7 +74,7 @@ def register(subparsers: Any) -> None:
 def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, variant: str) -> int:
     """Solve ``problem`` from ``--starts`` guesses of the registry (default: the problem's own) and report it."""
     check_starts(args)
-    check_outputs({"--save": args.save, "--json": args.json}, figures={"--plot": args.plot})
+    check_outputs({"--save": args.save, "--json": args.json, "--sto": args.sto}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))
     names = getattr(args, "ignored_parameters", [])
