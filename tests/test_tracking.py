@@ -138,7 +138,8 @@ def test_export_csv_reads_back(tmp_path: Path) -> None:
 
 def test_solve_sto_is_the_export_of_its_solution(tmp_path: Path) -> None:
     sol, sto, exported = tmp_path / "mt.npz", tmp_path / "mt.sto", tmp_path / "exported.sto"
-    argv = ["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--save", str(sol), "--sto", str(sto)]
+    argv = ["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--save", str(sol)]
+    argv += ["--sto", str(sto)]
     assert main(argv) == 0
     assert main(["export", str(sol), "--out", str(exported)]) == 0
     # the header's first line is the file's stem; the rest is the same table
