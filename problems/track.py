@@ -16,7 +16,7 @@ excludes it, as the library reports every solve.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -30,10 +30,14 @@ from ocp import (
     Reference,
     SimulatedGuess,
     Solution,
+    SolveFailed,
     UniformMesh,
+    WarmStart,
     WeightedSum,
     solve,
 )
+from ocp.options import CONTINUATION_FROM
+from ocp.solve import WARM_IPOPT
 
 from .motion_data import Motion
 
@@ -149,18 +153,97 @@ def tracking_options(
     n_intervals: int | None = None,
     smoothness: float = DEFAULT_SMOOTHNESS,
     ipopt: IpoptSettings | None = None,
+    method: str = "exact",
     **kw: Any,
 ) -> CollocationOptions:
     """A uniform mesh of about 5 ms intervals (:func:`default_intervals`) unless ``n_intervals`` is given, with the
-    smoothness weight as the control regularisation (:func:`smoothness_regularization`)."""
+    smoothness weight as the control regularisation (:func:`smoothness_regularization`) and the fine stage's
+    IPOPT settings of ``method`` (:func:`fine_ipopt`)."""
     T = float(problem.final_time)  # type: ignore[arg-type]
     n = default_intervals(T) if n_intervals is None else n_intervals
+    settings = fine_ipopt(ipopt or IpoptSettings(), method)
+    kw.setdefault("expand", method != "exact")
     return CollocationOptions(
         n_intervals=n,
         mesh=UniformMesh(),
         control_regularization=smoothness_regularization(smoothness, n, T),
-        ipopt=ipopt or IpoptSettings(),
+        ipopt=settings,
         **kw,
+    )
+
+
+METHODS = ("exact", "lbfgs")
+"""How :func:`solve_tracking` solves: ``exact``, the fine mesh with IPOPT's exact Hessian warm-started from an
+L-BFGS solve on a quarter of the intervals (the default, docs/tracking.md#speed); ``lbfgs``, L-BFGS on both."""
+
+OBJECTIVE_SCALING = 1.0 / 0.005**2
+"""IPOPT's ``obj_scaling_factor`` of a tracking solve: the NLP's objective is about the residual's mean square
+(``(0.005 rad)²`` on noisy data), this brings it near 1 so that IPOPT's tolerances on the dual infeasibility
+(``tol``, ``acceptable_tol``) are relative to a unit objective rather than satisfied from the first iterations
+(docs/decisions.md#tracking-speed)."""
+
+
+def fine_ipopt(ipopt: IpoptSettings, method: str = "exact") -> IpoptSettings:
+    """``ipopt`` with the Hessian of ``method`` and :data:`OBJECTIVE_SCALING` (unless ``extra`` sets its own)."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    hessian = "exact" if method == "exact" else "limited-memory"
+    extra = ipopt.extra
+    if not any(k == "obj_scaling_factor" for k, _ in extra):
+        extra = (("obj_scaling_factor", OBJECTIVE_SCALING), *extra)
+    return replace(ipopt, hessian=hessian, extra=extra)
+
+
+def coarse_options(options: CollocationOptions, smoothness: float, duration: float) -> CollocationOptions | None:
+    """The coarse stage of :func:`solve_tracking`: a quarter of the intervals (when ``N >= 150``), L-BFGS,
+    expanded, without the objective scaling, the same smoothness weight ``S`` on its own mesh (so its objective
+    means what the fine one does), no guard (its optimum is only a start); ``None`` for a mesh too coarse to
+    continue from."""
+    if not options.continuation or options.n_intervals < CONTINUATION_FROM:
+        return None
+    n = options.n_intervals // 4
+    return replace(
+        options,
+        n_intervals=n,
+        continuation=False,
+        guard_hyperextension=False,
+        expand=True,
+        control_regularization=smoothness_regularization(smoothness, n, duration),
+        ipopt=replace(options.ipopt, hessian="limited-memory", extra=_unscaled(options.ipopt.extra)),
+    )
+
+
+def _unscaled(extra: tuple[tuple[str, Any], ...]) -> tuple[tuple[str, Any], ...]:
+    """IPOPT's ``extra`` without :data:`OBJECTIVE_SCALING` (the coarse stage: L-BFGS took more iterations with it,
+    docs/decisions.md#tracking-speed)."""
+    return tuple(kv for kv in extra if kv != ("obj_scaling_factor", OBJECTIVE_SCALING))
+
+
+def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution:
+    """Solve a tracking problem coarse to fine: :func:`coarse_options` from the passive guess
+    (:func:`tracking_guess`), then ``options`` (the fine mesh, its own Hessian) warm-started from it with the
+    continuation's warm IPOPT settings; a failed coarse stage, or a mesh too coarse to continue from, solves
+    ``options`` from the guess directly. The solution's stages, iterations and seconds include the coarse stage."""
+    T = float(problem.final_time)  # type: ignore[arg-type]
+    coarse_opts = coarse_options(options, smoothness_of_options(options, T), T)
+    direct = replace(options, continuation=False)
+    if coarse_opts is None:
+        return replace(solve(problem, direct, tracking_guess(problem)), options=options)
+    try:
+        coarse = solve(problem, coarse_opts, tracking_guess(problem))
+    except SolveFailed:
+        return replace(solve(problem, direct, tracking_guess(problem)), options=options)
+    fine_opts = replace(direct, ipopt=replace(options.ipopt, extra=WARM_IPOPT + options.ipopt.extra))
+    fine = solve(problem, fine_opts, WarmStart(coarse))
+    first = replace(coarse.stages[0], role="coarse", kept=False)
+    return replace(
+        fine,
+        options=options,
+        iterations=coarse.iterations + fine.iterations,
+        wall_time_s=coarse.wall_time_s + fine.wall_time_s,
+        build_time_s=coarse.build_time_s + fine.build_time_s,
+        guess=coarse.guess,
+        stages=(first, *(replace(st, role="fine") if st.role == "solve" else st for st in fine.stages)),
     )
 
 
@@ -172,8 +255,12 @@ def tracking_guess(problem: OcpProblem) -> SimulatedGuess:
 
 def smoothness_of(solution: Solution) -> float:
     """The ``S`` a tracking solution was solved with (inverse of :func:`smoothness_regularization`)."""
-    c = solution.options.control_regularization
-    return c * solution.t_final**2 / solution.n_intervals
+    return smoothness_of_options(solution.options, solution.t_final)
+
+
+def smoothness_of_options(options: CollocationOptions, duration: float) -> float:
+    """The ``S`` of tracking options over ``duration`` [s] (inverse of :func:`smoothness_regularization`)."""
+    return options.control_regularization * duration**2 / options.n_intervals
 
 
 def effort_of(problem: OcpProblem) -> float:
@@ -211,11 +298,13 @@ def track(
     n_intervals: int | None = None,
     start: str = "rest",
     ipopt: IpoptSettings | None = None,
+    method: str = "exact",
+    **kw: Any,
 ) -> Solution:
-    """Solve the tracking problem of ``motion`` (build, options, guess as above)."""
+    """Solve the tracking problem of ``motion`` (:func:`track_motion`, :func:`tracking_options` with ``method``
+    and any other ``CollocationOptions`` field in ``kw``, :func:`solve_tracking`)."""
     problem = track_motion(model, motion.t, motion.phi, params, effort, start, description=_describe(motion, start))
-    options = tracking_options(problem, n_intervals, smoothness, ipopt)
-    return solve(problem, options, tracking_guess(problem))
+    return solve_tracking(problem, tracking_options(problem, n_intervals, smoothness, ipopt, method, **kw))
 
 
 def _describe(motion: Motion, start: str) -> str:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ocp import IpoptSettings, Solution, SolveFailed, replay, solve
+from ocp import IpoptSettings, Solution, SolveFailed, replay
 
 from ..export import FORMATS, export_solution, solution_columns
 from ..files import write_columns, write_json
@@ -23,8 +23,8 @@ from ..track import (
     STARTS,
     fit_errors,
     smoothness_of,
+    solve_tracking,
     track_motion,
-    tracking_guess,
     tracking_options,
 )
 from .arguments import parse_sets
@@ -116,7 +116,7 @@ def _track(args: argparse.Namespace) -> int:
     ipopt = IpoptSettings(print_level=0 if args.quiet else 5, max_iter=args.max_iter)
     options = tracking_options(problem, args.nodes, smoothness, ipopt)
     try:
-        solution = solve(problem, options, tracking_guess(problem))
+        solution = solve_tracking(problem, options)
     except SolveFailed as exc:
         return failed(exc)
     report = replay(solution)
