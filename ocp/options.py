@@ -19,8 +19,9 @@ MAX_INTERVALS = 20_000
 defect matrices are sparse) and runs out of a workstation's memory well before ``N = 10^5`` (see
 docs/decisions.md#max-intervals)."""
 
-HESSIANS = ("limited-memory", "exact")
-"""IPOPT's Hessian approximations: L-BFGS (the default) or CasADi's exact Hessian."""
+HESSIANS = ("limited-memory", "exact", "exact-structured")
+"""IPOPT's Hessian approximations: L-BFGS (the default), CasADi's exact Hessian, or the same exact Hessian
+assembled point by point (:mod:`ocp.hessian`)."""
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,9 @@ class IpoptSettings:
     hessian: str = "limited-memory"
     """``limited-memory`` (L-BFGS, the default) or ``exact`` (CasADi's exact Hessian): the exact Hessian is strongly
     indefinite along the bang-bang arcs, which made IPOPT slower and land in worse optima (see
-    docs/decisions.md#lbfgs)."""
+    docs/decisions.md#lbfgs). ``exact-structured``: the exact Hessian assembled from one small Hessian of the
+    dynamics per collocation point (:mod:`ocp.hessian`; a fixed final time with only the defects as constraints,
+    CasADi's exact Hessian otherwise), much faster to build (docs/decisions.md#tracking-speed)."""
     tol: float = 1e-8
     max_iter: int = 3000
     print_level: int = 5
@@ -79,7 +82,7 @@ class IpoptSettings:
             "print_level": self.print_level,
             "linear_solver": self.linear_solver,
             "mu_strategy": self.mu_strategy,
-            "hessian_approximation": self.hessian,
+            "hessian_approximation": "limited-memory" if self.hessian == "limited-memory" else "exact",
             "limited_memory_max_history": self.lbfgs_history,
             "acceptable_tol": self.acceptable_tol,
             "acceptable_obj_change_tol": self.acceptable_obj_change_tol,
@@ -154,7 +157,7 @@ class CollocationOptions:
 
     def coarse_intervals(self) -> int | None:
         """Intervals of the continuation's coarse stage, or ``None`` when ``continuation`` does not apply."""
-        if not self.continuation or self.n_intervals < CONTINUATION_FROM or self.ipopt.hessian == "exact":
+        if not self.continuation or self.n_intervals < CONTINUATION_FROM or self.ipopt.hessian != "limited-memory":
             return None
         return self.n_intervals // 4
 

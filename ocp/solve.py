@@ -18,6 +18,7 @@ import numpy as np
 from .backoff import guard_hyperextension
 from .collocation import input_bounds, transcribe
 from .guess import GuessSpec, WarmStart, as_guess
+from .hessian import hessian_options
 from .mesh import MeshLayout, adapted_mesh
 from .options import CollocationOptions
 from .problem import OcpProblem
@@ -240,8 +241,9 @@ def solve_on_mesh(
     trans = transcribe(problem, options, layout)
     g0 = guess.make(trans, run)
     w0 = trans.pack(g0.X, g0.U, g0.T)
+    nlpsol_options = {**NLPSOL_OPTIONS, "ipopt": options.ipopt.options(), "expand": options.expand}
     solver = ca.nlpsol(
-        "knee_ocp", "ipopt", trans.nlp, {**NLPSOL_OPTIONS, "ipopt": options.ipopt.options(), "expand": options.expand}
+        "knee_ocp", "ipopt", trans.nlp, {**nlpsol_options, **hessian_options(trans, options.ipopt.hessian)}
     )
     build = time.perf_counter() - started
     t0 = time.perf_counter()

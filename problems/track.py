@@ -162,7 +162,6 @@ def tracking_options(
     T = float(problem.final_time)  # type: ignore[arg-type]
     n = default_intervals(T) if n_intervals is None else n_intervals
     settings = fine_ipopt(ipopt or IpoptSettings(), method)
-    kw.setdefault("expand", method != "exact")
     return CollocationOptions(
         n_intervals=n,
         mesh=UniformMesh(),
@@ -187,7 +186,7 @@ def fine_ipopt(ipopt: IpoptSettings, method: str = "exact") -> IpoptSettings:
     """``ipopt`` with the Hessian of ``method`` and :data:`OBJECTIVE_SCALING` (unless ``extra`` sets its own)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    hessian = "exact" if method == "exact" else "limited-memory"
+    hessian = "exact-structured" if method == "exact" else "limited-memory"
     extra = ipopt.extra
     if not any(k == "obj_scaling_factor" for k, _ in extra):
         extra = (("obj_scaling_factor", OBJECTIVE_SCALING), *extra)

@@ -156,3 +156,14 @@ def test_synthetic_recovery_minimal(case: str) -> None:
     assert r["rms_fit_truth"] < r["rms_noise"]
     assert abs(r["int_n_rel_error"]) < 0.05
     assert abs(r["onset_error"]) < 0.02 and abs(r["offset_error"]) < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["complete", "simplified_complete", "reduced"])
+def test_synthetic_recovery_plateau_per_model(model: str) -> None:
+    # each model tracks its own data (docs/tracking.md#recovery: the measured accuracy per model)
+    synth = synthetic_motion("plateau", model, rate=200.0)
+    r = recovery(synth, track(synth.motion, model, ipopt=QUIET))
+    assert r["rms_fit_truth"] < r["rms_noise"]
+    assert abs(r["int_n_rel_error"]) < 0.05
+    assert abs(r["onset_error"]) < 0.02 and abs(r["offset_error"]) < 0.02
