@@ -31,6 +31,7 @@ from ocp import (
     SimulatedGuess,
     Solution,
     SolveFailed,
+    Stage,
     UniformMesh,
     WarmStart,
     WeightedSum,
@@ -208,7 +209,12 @@ def coarse_options(options: CollocationOptions, smoothness: float, duration: flo
         guard_hyperextension=False,
         expand=True,
         control_regularization=smoothness_regularization(smoothness, n, duration),
-        ipopt=replace(options.ipopt, hessian="limited-memory", extra=_unscaled(options.ipopt.extra)),
+        ipopt=replace(
+            options.ipopt,
+            hessian="limited-memory",
+            extra=_unscaled(options.ipopt.extra),
+            max_iter=min(options.ipopt.max_iter, COARSE_MAX_ITER),
+        ),
     )
 
 
@@ -218,11 +224,21 @@ def _unscaled(extra: tuple[tuple[str, Any], ...]) -> tuple[tuple[str, Any], ...]
     return tuple(kv for kv in extra if kv != ("obj_scaling_factor", OBJECTIVE_SCALING))
 
 
+COARSE_MAX_ITER = 1000
+"""The coarse stage gives up after 1000 iterations: where it converged it took 129–464; on the reduced model it runs
+to 3000 without converging (docs/decisions.md#tracking-speed), and the fallback of :func:`solve_tracking` starts."""
+
+GUESS_MODEL = "minimal"
+"""The model whose tracking solution starts the fallback of :func:`solve_tracking`."""
+
+
 def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution:
     """Solve a tracking problem coarse to fine: :func:`coarse_options` from the passive guess
     (:func:`tracking_guess`), then ``options`` (the fine mesh, its own Hessian) warm-started from it with the
-    continuation's warm IPOPT settings; a failed coarse stage, or a mesh too coarse to continue from, solves
-    ``options`` from the guess directly. The solution's stages, iterations and seconds include the coarse stage."""
+    continuation's warm IPOPT settings. A mesh too coarse to continue from is solved directly from the passive guess;
+    when the coarse stage fails, the fine mesh is solved from the excitation the :data:`GUESS_MODEL` model estimates
+    from the same data, simulated on this model (:func:`fallback_guess`; the reduced model's coarse stage fails
+    from rest). The solution's stages, iterations and seconds include every stage."""
     T = float(problem.final_time)  # type: ignore[arg-type]
     coarse_opts = coarse_options(options, smoothness_of_options(options, T), T)
     direct = replace(options, continuation=False)
@@ -230,19 +246,54 @@ def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution
         return replace(solve(problem, direct, tracking_guess(problem)), options=options)
     try:
         coarse = solve(problem, coarse_opts, tracking_guess(problem))
-    except SolveFailed:
-        return replace(solve(problem, direct, tracking_guess(problem)), options=options)
+    except SolveFailed as exc:
+        failed = Stage("coarse", coarse_opts.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "passive")
+        guess, before = fallback_guess(problem, options)
+        if guess is None:
+            return _with_stages(solve(problem, direct, tracking_guess(problem)), options, (failed,))
+        return _with_stages(solve(problem, direct, guess), options, (failed, *before))
     fine_opts = replace(direct, ipopt=replace(options.ipopt, extra=WARM_IPOPT + options.ipopt.extra))
     fine = solve(problem, fine_opts, WarmStart(coarse))
-    first = replace(coarse.stages[0], role="coarse", kept=False)
+    return _with_stages(fine, options, (replace(coarse.stages[0], role="coarse", kept=False),), coarse)
+
+
+def fallback_guess(problem: OcpProblem, options: CollocationOptions) -> tuple[SimulatedGuess | None, tuple[Stage, ...]]:
+    """The excitation :data:`GUESS_MODEL` estimates from ``problem``'s data (its initial joint state and
+    activation, the same weights and mesh) as a simulated guess of ``problem``'s model, and that solve's stages;
+    ``(None, ())`` on the :data:`GUESS_MODEL` model itself or when its solve fails."""
+    model = problem.model
+    if model.name == GUESS_MODEL:
+        return None, ()
+    guide = get_model(GUESS_MODEL)
+    x0 = problem.initial_state()
+    t, phi = reference_of(problem)
+    guide_problem = replace(
+        track_motion(guide, t, phi, effort=effort_of(problem)),
+        x0=tuple(float(x0[model.index(name)]) for name in guide.state_names),
+    )
+    try:
+        guide_solution = solve_tracking(guide_problem, options)
+    except SolveFailed:
+        return None, ()
+    control = guide_solution.control_function()["n"]
+    stages = tuple(replace(st, role=f"{GUESS_MODEL} {st.role}", kept=False) for st in guide_solution.stages)
+    return SimulatedGuess({"n": control}), stages
+
+
+def _with_stages(
+    solution: Solution, options: CollocationOptions, before: tuple[Stage, ...], coarse: Solution | None = None
+) -> Solution:
+    """``solution`` with the stages run ``before`` it (their iterations and seconds added) and its own options."""
+    own = tuple(replace(st, role="fine") if st.role == "solve" else st for st in solution.stages)
+    extra_wall = sum(st.solve_seconds for st in before)
     return replace(
-        fine,
+        solution,
         options=options,
-        iterations=coarse.iterations + fine.iterations,
-        wall_time_s=coarse.wall_time_s + fine.wall_time_s,
-        build_time_s=coarse.build_time_s + fine.build_time_s,
-        guess=coarse.guess,
-        stages=(first, *(replace(st, role="fine") if st.role == "solve" else st for st in fine.stages)),
+        iterations=sum(st.iterations for st in before) + solution.iterations,
+        wall_time_s=extra_wall + solution.wall_time_s,
+        build_time_s=solution.build_time_s + (coarse.build_time_s if coarse is not None else 0.0),
+        guess=coarse.guess if coarse is not None else solution.guess,
+        stages=(*before, *own),
     )
 
 

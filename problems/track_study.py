@@ -7,7 +7,9 @@ effort and smoothness weights. Re-measure: ``python -m problems.track_study --ou
 ``--study models`` (docs/tracking.md#models): the same synthetic motions made with one model (``--data-model``,
 default complete) tracked with each of ``--models`` (default all four) at the default weights, the model-choice
 question asked of data. Re-measure: ``python -m problems.track_study --study models --out
-docs/tracking-models/study.csv`` (12 solves).
+docs/tracking-models/study.csv`` (12 solves). With ``--own-data`` each model tracks data made by itself (the
+recovery accuracy per model, docs/tracking.md#recovery): ``python -m problems.track_study --study models --own-data
+--out docs/tracking-models/own-data.csv``.
 """
 
 from __future__ import annotations
@@ -75,10 +77,11 @@ def weight_study(args: argparse.Namespace) -> None:
 def model_study(args: argparse.Namespace) -> None:
     rows = []
     for case in args.cases:
-        synth = synthetic_motion(case, args.data_model, rate=args.rate)
+        shared = None if args.own_data else synthetic_motion(case, args.data_model, rate=args.rate)
         for model in args.models:
+            synth = shared or synthetic_motion(case, model, rate=args.rate)
             row = {
-                "data_model": args.data_model,
+                "data_model": model if args.own_data else args.data_model,
                 "model": model,
                 "case": case,
                 "rate_hz": args.rate,
@@ -95,6 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--study", choices=STUDIES, default="weights")
     ap.add_argument("--model", default="minimal", help="weights: the model that makes and tracks the data")
     ap.add_argument("--data-model", default="complete", choices=SINGLE_INPUT_MODELS, help="models: makes the data")
+    ap.add_argument("--own-data", action="store_true", help="models: each model tracks data made by itself")
     ap.add_argument("--models", nargs="+", default=list(SINGLE_INPUT_MODELS), choices=SINGLE_INPUT_MODELS)
     ap.add_argument("--rate", type=float, default=200.0)
     ap.add_argument("--efforts", type=float, nargs="+", default=list(EFFORTS))
