@@ -10,7 +10,8 @@ a saved solution reads back with the library's own objectives). The smoothness t
 ``control_regularization`` (``CollocationOptions``), set by :func:`tracking_options` so that it equals
 ``S·Σ(Δu)²/h̄ ≈ S·∫ṅ² dt`` in the objective's units (rad²·s) whatever ``N``: without it an effort term lets ``n``
 chatter (activation rises ten times faster than it decays) and ``∫n dt`` is underestimated. The reported objective
-excludes it, as the library reports every solve.
+excludes it, as the library reports every solve. :func:`solve_tracking` solves it coarse to fine, the fine stage with
+the exact Hessian (docs/tracking.md#speed).
 """
 
 from __future__ import annotations
