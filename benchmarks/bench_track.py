@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "track.csv")
     write_table(path, COLUMNS, rows)
-    print(f"wrote {path}")
+    print(f"wrote {os.path.relpath(path)}")
     return 0
 
 
