@@ -260,8 +260,8 @@ def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution
 
 def fallback_guess(problem: OcpProblem, options: CollocationOptions) -> tuple[SimulatedGuess | None, tuple[Stage, ...]]:
     """The excitation :data:`GUESS_MODEL` estimates from ``problem``'s data (its initial joint state and
-    activation, the same weights and mesh) as a simulated guess of ``problem``'s model, and that solve's stages;
-    ``(None, ())`` on the :data:`GUESS_MODEL` model itself or when its solve fails."""
+    activation, the same parameters, weights and mesh) as a simulated guess of ``problem``'s model, and that
+    solve's stages; ``(None, ())`` on the :data:`GUESS_MODEL` model itself or when its solve fails."""
     model = problem.model
     if model.name == GUESS_MODEL:
         return None, ()
@@ -269,7 +269,7 @@ def fallback_guess(problem: OcpProblem, options: CollocationOptions) -> tuple[Si
     x0 = problem.initial_state()
     t, phi = reference_of(problem)
     guide_problem = replace(
-        track_motion(guide, t, phi, effort=effort_of(problem)),
+        track_motion(guide, t, phi, problem.params, effort_of(problem)),
         x0=tuple(float(x0[model.index(name)]) for name in guide.state_names),
     )
     try:
