@@ -239,7 +239,8 @@ def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution
     continuation's warm IPOPT settings. A mesh too coarse to continue from is solved directly from the passive guess;
     when the coarse stage fails, the fine mesh is solved from the excitation the :data:`GUESS_MODEL` model estimates
     from the same data, simulated on this model (:func:`fallback_guess`; the reduced model's coarse stage fails
-    from rest). The solution's stages, iterations and seconds include every stage."""
+    from rest); when the fine stage fails with the exact Hessian, it is solved again with L-BFGS from the same
+    start. The solution's stages, iterations and seconds include every stage."""
     T = float(problem.final_time)  # type: ignore[arg-type]
     coarse_opts = coarse_options(options, smoothness_of_options(options, T), T)
     direct = replace(options, continuation=False)
@@ -254,8 +255,17 @@ def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution
             return _with_stages(solve(problem, direct, tracking_guess(problem)), options, (failed,))
         return _with_stages(solve(problem, direct, guess), options, (failed, *before))
     fine_opts = replace(direct, ipopt=replace(options.ipopt, extra=WARM_IPOPT + options.ipopt.extra))
-    fine = solve(problem, fine_opts, WarmStart(coarse))
-    return _with_stages(fine, options, (replace(coarse.stages[0], role="coarse", kept=False),), coarse)
+    before: tuple[Stage, ...] = (replace(coarse.stages[0], role="coarse", kept=False),)
+    try:
+        fine = solve(problem, fine_opts, WarmStart(coarse))
+    except SolveFailed as exc:
+        if fine_opts.ipopt.hessian == "limited-memory":
+            raise
+        # the exact Hessian's fine stage failed: L-BFGS from the same start (the former solver's fine stage)
+        before += (Stage("fine", options.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "warm"),)
+        lbfgs = replace(fine_opts, ipopt=replace(fine_opts.ipopt, hessian="limited-memory"))
+        fine = solve(problem, lbfgs, WarmStart(coarse))
+    return _with_stages(fine, options, before, coarse)
 
 
 def fallback_guess(problem: OcpProblem, options: CollocationOptions) -> tuple[SimulatedGuess | None, tuple[Stage, ...]]:

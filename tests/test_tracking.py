@@ -167,3 +167,24 @@ def test_synthetic_recovery_plateau_per_model(model: str) -> None:
     assert r["rms_fit_truth"] < r["rms_noise"]
     assert abs(r["int_n_rel_error"]) < 0.05
     assert abs(r["onset_error"]) < 0.02 and abs(r["offset_error"]) < 0.02
+
+
+def test_a_failed_exact_fine_stage_is_solved_again_with_lbfgs(monkeypatch: pytest.MonkeyPatch) -> None:
+    import problems.track as tr
+    from ocp import SolveFailed
+
+    real = tr.solve
+
+    def failing_exact(problem, options, guess):  # type: ignore[no-untyped-def]
+        if options.ipopt.hessian == "exact-structured" and options.n_intervals == 160:
+            raise SolveFailed("exact fine stage failed (test)", "Maximum_Iterations_Exceeded", 7, {}, 0.1)
+        return real(problem, options, guess)
+
+    monkeypatch.setattr(tr, "solve", failing_exact)
+    synth = synthetic_motion("plateau", rate=100.0, duration=0.8)
+    sol = track(synth.motion, "minimal", n_intervals=160, ipopt=QUIET)
+    roles = [(st.role, st.status, st.kept) for st in sol.stages]
+    assert roles[0][0] == "coarse" and roles[1] == ("fine", "Maximum_Iterations_Exceeded", False)
+    assert sol.stages[-1].kept and sol.options.ipopt.hessian == "exact-structured"  # the options asked for
+    assert sol.iterations == sum(st.iterations for st in sol.stages)
+    assert recovery(synth, sol)["rms_fit_truth"] < recovery(synth, sol)["rms_noise"]
