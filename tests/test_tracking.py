@@ -136,6 +136,18 @@ def test_export_csv_reads_back(tmp_path: Path) -> None:
     assert m.n_samples == 21 and m.phi[0] == pytest.approx(math.pi / 2)
 
 
+def test_solve_sto_is_the_export_of_its_solution(tmp_path: Path) -> None:
+    sol, sto, exported = tmp_path / "mt.npz", tmp_path / "mt.sto", tmp_path / "exported.sto"
+    argv = ["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--save", str(sol)]
+    argv += ["--sto", str(sto)]
+    assert main(argv) == 0
+    assert main(["export", str(sol), "--out", str(exported)]) == 0
+    # the header's first line is the file's stem; the rest is the same table
+    assert sto.read_text().splitlines()[1:] == exported.read_text().splitlines()[1:]
+    m = read_motion(sto)  # OpenSim names and degrees: read back as a motion in radians
+    assert m.n_samples == 21 and m.phi[0] == pytest.approx(math.pi / 2)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["burst", "plateau", "two-bursts"])
 def test_synthetic_recovery_minimal(case: str) -> None:
@@ -144,3 +156,35 @@ def test_synthetic_recovery_minimal(case: str) -> None:
     assert r["rms_fit_truth"] < r["rms_noise"]
     assert abs(r["int_n_rel_error"]) < 0.05
     assert abs(r["onset_error"]) < 0.02 and abs(r["offset_error"]) < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["complete", "simplified_complete", "reduced"])
+def test_synthetic_recovery_plateau_per_model(model: str) -> None:
+    # each model tracks its own data (docs/tracking.md#recovery: the measured accuracy per model)
+    synth = synthetic_motion("plateau", model, rate=200.0)
+    r = recovery(synth, track(synth.motion, model, ipopt=QUIET))
+    assert r["rms_fit_truth"] < r["rms_noise"]
+    assert abs(r["int_n_rel_error"]) < 0.05
+    assert abs(r["onset_error"]) < 0.02 and abs(r["offset_error"]) < 0.02
+
+
+def test_a_failed_exact_fine_stage_is_solved_again_with_lbfgs(monkeypatch: pytest.MonkeyPatch) -> None:
+    import problems.track as tr
+    from ocp import SolveFailed
+
+    real = tr.solve
+
+    def failing_exact(problem, options, guess):  # type: ignore[no-untyped-def]
+        if options.ipopt.hessian == "exact-structured" and options.n_intervals == 160:
+            raise SolveFailed("exact fine stage failed (test)", "Maximum_Iterations_Exceeded", 7, {}, 0.1)
+        return real(problem, options, guess)
+
+    monkeypatch.setattr(tr, "solve", failing_exact)
+    synth = synthetic_motion("plateau", rate=100.0, duration=0.8)
+    sol = track(synth.motion, "minimal", n_intervals=160, ipopt=QUIET)
+    roles = [(st.role, st.status, st.kept) for st in sol.stages]
+    assert roles[0][0] == "coarse" and roles[1] == ("fine", "Maximum_Iterations_Exceeded", False)
+    assert sol.stages[-1].kept and sol.options.ipopt.hessian == "exact-structured"  # the options asked for
+    assert sol.iterations == sum(st.iterations for st in sol.stages)
+    assert recovery(synth, sol)["rms_fit_truth"] < recovery(synth, sol)["rms_noise"]

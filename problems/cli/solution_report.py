@@ -13,6 +13,7 @@ from ocp.replay import certify
 from ocp.solve import plain_guess
 from ocp.switching import ExactSwitching
 
+from ..export import export_solution
 from ..files import write_json
 from ..plots.solutions import plot_solution
 from ..summary import solution_summary
@@ -41,7 +42,7 @@ def finish(
     refinement: Refinement | None = None,
     switching: ExactSwitching | None = None,
 ) -> int:
-    """Replay ``solution``, print its report, and write ``--save``, ``--json`` and ``--plot`` when asked.
+    """Replay ``solution``, print its report, and write ``--save``, ``--json``, ``--sto`` and ``--plot`` when asked.
 
     The report's first line is the answer in words (:func:`~problems.cli.answer.answer_line`), its last the
     verdict (:func:`~problems.cli.answer.verdict_line`); between them the solver's record, the replay, each IPOPT
@@ -88,6 +89,10 @@ def finish(
         write_json(args.json, summary)
         if not quiet:
             print(f"  wrote {args.json}")
+    if getattr(args, "sto", None):
+        export_solution(solution, args.sto, "sto")
+        if not quiet:
+            print(f"  wrote {args.sto} (OpenSim storage)")
     if args.plot:
         plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
         if not quiet:

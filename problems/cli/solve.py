@@ -84,6 +84,9 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--json", metavar="FILE", help="write the summary as JSON; default: not written")
     p.add_argument(
+        "--sto", metavar="FILE", help="write the solution as an OpenSim storage file (as kneeocp export); default: none"
+    )
+    p.add_argument(
         "--plot",
         metavar="FILE",
         help="write a figure of the optimum and its replay (.png, .pdf or .svg); default: not drawn",
@@ -149,7 +152,7 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     """Solve ``problem`` from ``--starts`` guesses of the registry (default: the problem's own), refine it with
     ``--refine``, shoot a bang-bang optimum's exact switch times, and report it."""
     check_starts(args)
-    check_outputs({"--save": args.save, "--json": args.json}, figures={"--plot": args.plot})
+    check_outputs({"--save": args.save, "--json": args.json, "--sto": args.sto}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))
     names = getattr(args, "ignored_parameters", [])
