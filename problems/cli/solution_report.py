@@ -81,6 +81,23 @@ def finish(
     elif not misses:  # an uncertified optimum's stderr line says what is wrong, in one line
         for warning in warnings:
             print(f"kneeocp: warning: {warning}", file=sys.stderr)
+    write_solution_files(args, solution, summary, quiet)
+    if args.plot:
+        plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
+        if not quiet:
+            print(f"  plot {args.plot}")
+    print(verdict_line(misses))
+    if misses:
+        print(
+            f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}", file=sys.stderr
+        )
+        return 1
+    return 0
+
+
+def write_solution_files(args: argparse.Namespace, solution: Solution, summary: dict[str, Any], quiet: bool) -> None:
+    """``--save`` (the solution file), ``--json`` (``summary``) and ``--sto`` (OpenSim storage), each when asked,
+    with a line saying so unless ``quiet``."""
     if args.save:
         solution.save(args.save)
         if not quiet:
@@ -93,17 +110,6 @@ def finish(
         export_solution(solution, args.sto, "sto")
         if not quiet:
             print(f"  wrote {args.sto} (OpenSim storage)")
-    if args.plot:
-        plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
-        if not quiet:
-            print(f"  plot {args.plot}")
-    print(verdict_line(misses))
-    if misses:
-        print(
-            f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}", file=sys.stderr
-        )
-        return 1
-    return 0
 
 
 def _body(

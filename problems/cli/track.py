@@ -13,7 +13,7 @@ import numpy as np
 from ocp import IpoptSettings, Solution, SolveFailed, replay
 
 from ..export import FORMATS, export_solution, solution_columns
-from ..files import write_columns, write_json
+from ..files import write_columns
 from ..motion_data import read_motion
 from ..plots.style import DEGREES_HELP
 from ..plots.tracking import plot_tracking
@@ -33,7 +33,7 @@ from .arguments import parse_sets
 from .errors import CliError
 from .outputs import check_outputs
 from .replay import load_solution
-from .solution_report import failed
+from .solution_report import failed, write_solution_files
 from .solve_options import ipopt_log, model_option, positive_int, print_level, verbosity_options
 
 DEFAULT_MODEL = "minimal"
@@ -186,22 +186,11 @@ def _track(args: argparse.Namespace) -> int:
             print(f"  {line}")
         for note in (*motion.notes, *solution.notes):
             print(f"  note: {note}")
-    if args.save:
-        solution.save(args.save)
-        if not quiet:
-            print(f"  saved {args.save}")
-    if args.json:
-        write_json(args.json, summary)
-        if not quiet:
-            print(f"  wrote {args.json}")
+    write_solution_files(args, solution, summary, quiet)
     if args.csv:
         write_columns(args.csv, solution_columns(solution))
         if not quiet:
             print(f"  wrote {args.csv}")
-    if args.sto:
-        export_solution(solution, args.sto, "sto")
-        if not quiet:
-            print(f"  wrote {args.sto}")
     if args.plot:
         plot_tracking(solution, report, motion.t, motion.phi, args.plot, degrees=args.plot_degrees)
         if not quiet:
