@@ -13,7 +13,9 @@ model, ``φ(T) = 0.05`` rad on the others (with the passive hamstrings no full-a
 like. Both use the defaults of ``kneeocp solve min-time`` (LGR-3, L-BFGS, adapted mesh, the guard), from the
 default simulated guess. ``wall_s`` is the whole ``ocp.solve`` call (transcription, guess, IPOPT, guard replay),
 ``ipopt_s`` IPOPT's own seconds (every stage); both are medians of ``--repeats`` solves. A solve that fails is
-timed once and reported with IPOPT's status (not repeated). Nothing is tuned to meet the 2 s figure.
+timed once and reported with IPOPT's status (not repeated). Nothing is tuned to meet the 2 s figure. The row
+``brake`` is the two-input solve from :class:`problems.min_time.BrakeGuess` (quadriceps burst, then the hamstrings)
+instead of the default guess, same options.
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ import argparse
 import statistics
 import time
 from dataclasses import dataclass
+from typing import Any
 
 from dynamics import KneeParameters
 from ocp import CollocationOptions, IpoptSettings, SolveFailed, solve
 from ocp.atomic import write_atomic
+from problems.min_time import BrakeGuess
 from problems.registry import get_problem
 from problems.settings import ProblemSettings
 
@@ -49,8 +53,9 @@ class Timing:
     success: bool
 
 
-def time_solve(model: str, target: float, nodes: int, repeats: int) -> Timing:
-    """``repeats`` min-time solves of ``model`` (a ``+hamstrings`` name for the antagonist) to ``φ(T) = target``."""
+def time_solve(model: str, target: float, nodes: int, repeats: int, guess: Any = None) -> Timing:
+    """``repeats`` min-time solves of ``model`` (a ``+hamstrings`` name for the antagonist) to ``φ(T) = target`` from
+    ``guess`` (default: the default simulated guess)."""
     entry = get_problem("min-time")
     problem = entry.build(model, KneeParameters(), "", None, ProblemSettings(target_angle=target))
     options = CollocationOptions(n_intervals=nodes, ipopt=IpoptSettings(print_level=0))
@@ -60,7 +65,7 @@ def time_solve(model: str, target: float, nodes: int, repeats: int) -> Timing:
     for _ in range(repeats):
         started = time.perf_counter()
         try:
-            sol = solve(problem, options)
+            sol = solve(problem, options, guess)
         except SolveFailed as exc:
             return Timing(
                 time.perf_counter() - started, exc.wall_time_s, float("nan"), exc.iterations, exc.status, False
@@ -89,13 +94,16 @@ def main() -> None:
         target = TARGETS[model]
         single = time_solve(model, target, args.nodes, args.repeats)
         double = time_solve(f"{model}+hamstrings", target, args.nodes, args.repeats)
+        brake = time_solve(f"{model}+hamstrings", target, args.nodes, args.repeats, BrakeGuess())
         ratio = double.wall_s / single.wall_s if single.success and double.success else float("nan")
         under = "yes" if double.success and double.wall_s < GOAL_S else "no"
         block = [
             f"{model}, target phi(T) = {target:g} rad:",
             describe("single", single),
             describe("two", double),
-            f"  ratio {ratio:.2f}; two-input under {GOAL_S:g} s: {under}",
+            describe("brake", brake),
+            f"  ratio {ratio:.2f}; two-input under {GOAL_S:g} s: {under}"
+            + (f" (from the brake guess: {'yes' if brake.success and brake.wall_s < GOAL_S else 'no'})"),
         ]
         print("\n".join(block), flush=True)
         lines += block

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any
 
-from dynamics import KneeParameters, get_model
+import numpy as np
+
+from dynamics import Burst, KneeParameters, get_model, simulate
 from dynamics.components import Smoothing
-from ocp import FreeTime, MinimizeFinalTime, OcpProblem
+from ocp import FreeTime, Guess, GuessSpec, MinimizeFinalTime, OcpProblem, SimulatedGuess
+from ocp.guess import GuessRun
 
 MIN_TIME_SMOOTHING = {"complete": Smoothing(force=0.1)}
 """The optimiser's smoothing for minimum-time extension where it is not :class:`Smoothing`'s default.
@@ -56,3 +60,67 @@ def min_time_extension(
         smoothing=smoothing or min_time_smoothing(model),
         description="minimum-time knee extension from rest hanging to phi(T) = target, phi_dot(T) = 0",
     )
+
+
+BRAKE_GAP = 0.003
+"""[s] The pause between the quadriceps' input going off and the hamstrings' coming on in :class:`BrakeGuess`: the
+free-antagonist optima of the complete, simplified complete and minimal models pause 2–3 ms (the quadriceps'
+activation decays with ``τdeact`` = 12 ms; docs/antagonist.md)."""
+
+BRAKE_TOLERANCE = 1e-3
+"""[rad] :class:`BrakeGuess` falls back to the default guess when no switch time stops the leg this close to the
+target (the default guess' own tolerance)."""
+
+
+@dataclass(frozen=True, eq=False)
+class BrakeGuess(GuessSpec):
+    """A guess of two-input minimum-time extension with the free optima's structure: ``n = 1`` on ``[0, t1]``,
+    ``n_h = 1`` from ``t1 + gap`` on, ``t1`` found by secant so that the braked leg stops at the target, ``T`` the
+    stop (so ``φ(T) = target`` and ``φ̇(T) = 0`` hold in the guess).
+
+    The default guess (the quadriceps' burst, hamstrings silent) starts IPOPT on the silent antagonist's
+    structure, from which it has to discover the brake: 440 and 889 iterations on the complete and simplified
+    complete models at N = 100, against 271 and 313 from this guess, at the same optima to 1e-5 s
+    (docs/decisions.md#antagonist-brake-guess). A one-input problem, or a braked leg that no switch time stops
+    within :data:`BRAKE_TOLERANCE` of the target, gets the default guess.
+    """
+
+    gap: float = BRAKE_GAP
+    continues = True
+
+    def run(self, problem: OcpProblem) -> GuessRun:
+        model = problem.model
+        if model.input_names != ("n", "n_h") or "phi" not in problem.terminal:
+            return SimulatedGuess().run(problem)
+        target = problem.terminal["phi"]
+        x0 = problem.initial_state()
+
+        def stop(t1: float) -> tuple[float, float, Any]:
+            """The braked leg's smallest angle minus the target, its time and the trajectory, for switch ``t1``."""
+            controls = {"n": Burst(0.0, t1), "n_h": Burst(t1 + self.gap, t1 + 1.0)}
+            traj = simulate(model, problem.params, controls, t1 + 0.15, x0, smoothing=problem.smoothing, rtol=1e-6)
+            phi_min, t_min = traj.extremum("phi", "min")
+            return phi_min - target, t_min, traj
+
+        ta, tb = 0.2, 0.26
+        fa, best = stop(ta)[0], stop(tb)
+        for _ in range(20):
+            if abs(best[0]) < 1e-5 or best[0] == fa:
+                break
+            tc = min(max(tb - best[0] * (tb - ta) / (best[0] - fa), 0.02), 0.6)
+            ta, fa, tb = tb, best[0], tc
+            best = stop(tb)
+        if abs(best[0]) > BRAKE_TOLERANCE:
+            return SimulatedGuess().run(problem)
+        miss, t_stop, traj = best
+        ft = problem.final_time
+        T = float(np.clip(t_stop, ft.lower, ft.upper)) if isinstance(ft, FreeTime) else float(ft)
+        return GuessRun(traj, traj.control, T, f"simulation: n burst 0-{tb:.4f} s, n_h from {tb + self.gap:.4f} s")
+
+    def make(self, trans: Any, run: GuessRun | None) -> Guess:
+        run = run or self.run(trans.problem)
+        times = trans.point_times(run.T)
+        X = run.trajectory.state_at(np.clip(times, run.trajectory.t[0], run.trajectory.t[-1]))
+        mesh = times[:: trans.scheme.m]
+        U = np.array([run.control(0.5 * (a + b)) for a, b in zip(mesh[:-1], mesh[1:], strict=True)]).T
+        return Guess(X, U, run.T, run.source)
