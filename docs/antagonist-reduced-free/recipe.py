@@ -14,7 +14,8 @@ fibre velocity saturated at ``±Vmax``, the inverse of ``Fv`` held at 0 and 2, w
 smoothing; an output ``Fce = Ft − Fp``), bounds ``Fce_h ≥ −1 N`` at every point and ``Ft_h ≥ 0`` at every point,
 starts from :class:`problems.min_time.BrakeGuess` with IPOPT's warm-start settings (``mu_init``, ``bound_push``,
 ``bound_frac`` 1e-5, ``bound_mult_init_method = mu-based``) and ``theta_max_fact = 0.1``. The optimum is replayed
-on the unchanged exact model (the saturation is never reached by the replayed motion).
+on the unchanged exact model (the saturation is never reached by the replayed motion). ``--save`` writes the
+solution without the ``Fce_h`` bound, so that it loads (and replays) with the unchanged model.
 """
 
 from __future__ import annotations
@@ -117,8 +118,9 @@ def solve_recipe(save: str | None) -> None:
         f"T = {sol.t_final!r} s, {sol.iterations} iterations, {sol.status}, {time.perf_counter() - started:.1f} s; "
         f"replay phi(T) - target {rep.final_state_error['phi']:+.2e} rad, min phi {rep.min_phi:.6f} rad"
     )
-    if save:
-        sol.save(save)
+    if save:  # without the Fce_h bound, which the unchanged model (the one a saved file is loaded with) lacks
+        bounds = {k: v for k, v in sol.problem.bounds.items() if k != "Fce_h"}
+        replace(sol, problem=replace(sol.problem, bounds=bounds)).save(save)
 
 
 if __name__ == "__main__":
