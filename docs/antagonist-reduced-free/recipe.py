@@ -4,10 +4,12 @@ the one combination that converged. Run from the repository root:
     python docs/antagonist-reduced-free/recipe.py diagnose [ITERATIONS]   # where the iterates go (default 100)
     python docs/antagonist-reduced-free/recipe.py solve [--save F.npz]     # the converging combination
 
-``diagnose`` solves the default problem (target 0.05 rad, N = 100, default guess and options) for ITERATIONS
-iterations and prints, per mesh node where the hamstrings' defects are violated by more than 1e-3 (scaled), the
-state there: the iterates park the hamstrings' activation at the branch threshold ``c`` with their tendon force near
-0 while their parallel spring is stretched (``Ft_h < Fp_h``: a contractile element that pushes).
+``diagnose`` solves the default problem (target 0.05 rad, N = 100, default options) from the brake guess with
+IPOPT's warm-start settings (the start closest to the optimum: violation 1e-8 after 8 iterations, 0.6 after the
+9th) for ITERATIONS iterations and prints, per mesh node where the hamstrings' defects are violated by more than
+1e-3 (scaled), the state there: the iterates hold the hamstrings active (``a_h ≥ c``) with their tendon force
+near 0, in places below their parallel spring's force (``Ft_h < Fp_h``: a contractile element that pushes), with
+violated defects.
 
 ``solve`` is an experiment, not a default: it changes the reduced model in this process only (the active branch's
 fibre velocity saturated at ``±Vmax``, the inverse of ``Fv`` held at 0 and 2, with the quadriceps' velocity
@@ -65,15 +67,16 @@ def _saturate_reduced_model() -> None:
 
 
 def diagnose(iterations: int) -> None:
+    from dynamics import outputs_function
     from ocp import CollocationOptions, IpoptSettings
     from ocp.collocation import transcribe
-    from ocp.guess import SimulatedGuess
-    from ocp.solve import NLPSOL_OPTIONS, mesh_layout
-    from problems.min_time import min_time_extension
+    from ocp.solve import NLPSOL_OPTIONS, WARM_IPOPT, mesh_layout
+    from problems.min_time import BrakeGuess, min_time_extension
 
     prob = min_time_extension("reduced+hamstrings", target_phi=0.05)
-    opts = CollocationOptions(continuation=False, ipopt=IpoptSettings(print_level=0, max_iter=iterations))
-    guess = SimulatedGuess()
+    ipopt = IpoptSettings(print_level=0, max_iter=iterations, extra=WARM_IPOPT)
+    opts = CollocationOptions(continuation=False, ipopt=ipopt)
+    guess = BrakeGuess()
     layout, run = mesh_layout(prob, opts, guess)
     trans = transcribe(prob, opts, layout)
     g0 = guess.make(trans, run)
@@ -86,14 +89,17 @@ def diagnose(iterations: int) -> None:
     viol = np.maximum(g - trans.ubg, trans.lbg - g)[: N * m * ns].reshape(N, m, ns).max(axis=1)
     names = prob.model.state_names
     t = trans.point_times(T)[::m]
+    fo = outputs_function(prob.model, prob.smoothing)
+    i_fp = prob.model.output_names.index("Fp_h")
+    Fp_h = [float(fo(X[:, k * m], U[:, k], prob.params.vector())[i_fp]) for k in range(N)]
     print(f"after {iterations} iterations: {solver.stats()['return_status']}, T = {T:.6f} s")
-    print("node  t [s]   phi    Ft_h [N]  a_h     n_h    defect Ft_h (scaled)")
+    print("node  t [s]   phi    Ft_h [N] Fp_h [N] a_h     n_h    defect Ft_h (scaled)")
     for k in range(N):
         if viol[k, names.index("Ft_h")] > 1e-3:
             x = X[:, k * m]
             print(
-                f"{k:4d} {t[k]:.4f} {x[0]:6.3f} {x[names.index('Ft_h')]:8.2f} {x[names.index('a_h')]:.4f}"
-                f" {U[1, k]:.4f} {viol[k, names.index('Ft_h')]:.3f}"
+                f"{k:4d} {t[k]:.4f} {x[0]:6.3f} {x[names.index('Ft_h')]:8.2f} {Fp_h[k]:8.2f}"
+                f" {x[names.index('a_h')]:.4f} {U[1, k]:.4f} {viol[k, names.index('Ft_h')]:.3f}"
             )
 
 
