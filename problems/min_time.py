@@ -72,6 +72,11 @@ BRAKE_TOLERANCE = 1e-3
 target (the default guess' own tolerance)."""
 
 
+def _brakes(problem: OcpProblem) -> bool:
+    """Whether :class:`BrakeGuess` applies: two inputs (quadriceps and hamstrings) and a target angle."""
+    return problem.model.input_names == ("n", "n_h") and "phi" in problem.terminal
+
+
 @dataclass(frozen=True, eq=False)
 class BrakeGuess(GuessSpec):
     """A guess of two-input minimum-time extension with the free optima's structure: ``n = 1`` on ``[0, t1]``,
@@ -88,9 +93,12 @@ class BrakeGuess(GuessSpec):
     gap: float = BRAKE_GAP
     continues = True
 
+    def __repr__(self) -> str:  # how a multi-start names a failed attempt from it
+        return f"brake guess: n burst, then n_h after {self.gap * 1e3:g} ms (one input: simulation)"
+
     def run(self, problem: OcpProblem) -> GuessRun:
         model = problem.model
-        if model.input_names != ("n", "n_h") or "phi" not in problem.terminal:
+        if not _brakes(problem):
             return SimulatedGuess().run(problem)
         target = problem.terminal["phi"]
         x0 = problem.initial_state()
@@ -118,6 +126,8 @@ class BrakeGuess(GuessSpec):
         return GuessRun(traj, traj.control, T, f"simulation: n burst 0-{tb:.4f} s, n_h from {tb + self.gap:.4f} s")
 
     def make(self, trans: Any, run: GuessRun | None) -> Guess:
+        if not _brakes(trans.problem):
+            return SimulatedGuess().make(trans, run)
         run = run or self.run(trans.problem)
         times = trans.point_times(run.T)
         X = run.trajectory.state_at(np.clip(times, run.trajectory.t[0], run.trajectory.t[-1]))
