@@ -18,7 +18,7 @@ from dynamics import Burst, Control, KneeParameters, PiecewiseConstant
 from ocp import OcpProblem
 
 from .max_force import VARIANTS, guess_controls, max_tendon_force
-from .min_time import min_time_extension
+from .min_time import BrakeGuess, min_time_extension
 from .settings import ProblemSettings
 
 ALTERNATIVE_BURSTS = (0.15, 0.3, 0.1, 0.25, 0.2)
@@ -116,7 +116,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             objective_label="T [s]",
             build=_min_time,
             grading=lambda variant: 1.0,
-            first_guesses=lambda variant: ["simulation"],
+            first_guesses=lambda variant: [BrakeGuess()],
             always_multistart=False,
             headline=Headline("final_time", "s", "the extension time T", maximize=False, exact="exact_final_time"),
         ),

@@ -8,6 +8,7 @@ import pytest
 from dynamics import Burst
 from problems.cli import main
 from problems.max_force import guess_controls
+from problems.min_time import BrakeGuess
 from problems.registry import PROBLEMS, guesses
 from problems.studies.spec import StudySpec
 
@@ -29,10 +30,12 @@ def test_default_starts_are_the_problems_own_guesses() -> None:
     assert StudySpec("max-force", starts=1).starts == 1
 
 
-def test_min_time_alternatives_follow_the_simulated_guess() -> None:
+def test_min_time_alternatives_follow_the_brake_guess() -> None:
+    # min-time's own guess is the brake guess, which is the plain simulated guess on a one-input model
     entry = PROBLEMS["min-time"]
     problem = entry.build("minimal", StudySpec().params(), "", None)
-    assert guesses(entry, "", 3, 0, problem) == ["simulation", Burst(0.0, 0.15), Burst(0.0, 0.3)]
+    first, *rest = guesses(entry, "", 3, 0, problem)
+    assert isinstance(first, BrakeGuess) and rest == [Burst(0.0, 0.15), Burst(0.0, 0.3)]
 
 
 def test_convergence_refuses_nodes(capsys: pytest.CaptureFixture[str]) -> None:

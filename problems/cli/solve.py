@@ -162,7 +162,7 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     try:
         with ipopt_log(args):
             if starts == 1 and not entry.always_multistart:
-                solution = solve(problem, options)
+                solution = solve(problem, options, entry.first_guesses(variant)[0])
             else:
                 multistart = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
                 solution = multistart.best
