@@ -125,7 +125,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             variants=VARIANTS,
             objective_label="objective",
             build=_max_force,
-            grading=lambda variant: 1.0 if variant == "impulse" else 10.0,
+            grading=lambda variant: 10.0 if variant == "extension" else 1.0,
             first_guesses=lambda variant: list(guess_controls(variant)),
             always_multistart=True,
             headline=Headline("peak_tendon_force", "N", "the peak tendon force", maximize=True),

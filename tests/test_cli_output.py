@@ -133,14 +133,15 @@ def test_track_leads_with_the_fit_and_ends_with_the_replay(capsys, tmp_path):
 
 @pytest.fixture(scope="module")
 def max_force_output() -> Iterator[tuple[int, list[str]]]:
-    """``solve max-force`` on the minimal model, N = 40, its 4 guesses (measured: 5457 N at 0.552 s, a replay
-    2.5e-2 rad from the optimiser)."""
+    """``solve max-force`` on the minimal model, N = 40, its 4 guesses, on the mesh graded 10:1 (the default before
+    2026-12-16; measured: 5457 N at 0.552 s, a replay 2.5e-2 rad from the optimiser, a dip between points), so that
+    every note and warning of a coarse max-force optimum shows."""
     import contextlib
     import io
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        code = main(["solve", "max-force", "--model", "minimal", "--nodes", "40"])
+        code = main(["solve", "max-force", "--model", "minimal", "--nodes", "40", "--grading", "10"])
     yield code, buf.getvalue().strip().splitlines()
 
 
