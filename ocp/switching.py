@@ -207,11 +207,16 @@ def shoot_switches(
         if key not in cache:
             z = zs * scale
             parts, T = unpack(z)
+            breakpoints = [np.concatenate([[0.0], s, [T]]) for s in parts]
+            if not all(np.all(np.diff(t) > 0.0) for t in breakpoints):
+                # switches out of order or outside (0, T): no such control (SLSQP's order constraints keep it away)
+                cache[key] = (None, T)
+                return cache[key]
             runs[0] += 1
             try:
                 controls = {
-                    b.name: PiecewiseConstant(np.concatenate([[0.0], np.clip(s, 0.0, T), [T]]), np.array(b.values))
-                    for b, s in zip(structure, parts, strict=True)
+                    b.name: PiecewiseConstant(t, np.array(b.values))
+                    for b, t in zip(structure, breakpoints, strict=True)
                 }
                 traj = simulate(
                     model,
@@ -223,6 +228,7 @@ def shoot_switches(
                     atol_scale=1e-11,
                     smoothing=None,
                 )
+                traj.state_at(traj.t)  # builds every segment's dense output now: a sliver of a segment fails here
             except (SimulationFailed, ValueError):
                 cache[key] = (None, T)
             else:

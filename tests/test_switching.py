@@ -107,3 +107,23 @@ def test_study_answers_report_the_exact_time_when_every_row_has_one():
     )
     rows[1]["exact_final_time"] = None  # one row without: the mesh's T for all
     assert "(0.27144 s)" in compare_answer(rows, PROBLEMS["min-time"].headline, 100)
+
+
+def test_a_sliver_between_two_inputs_switches_is_no_crash():
+    # the warm-started Fmax_h = 2333 N point of the antagonist's sweep (tests/data, saved from that sweep's chain
+    # 1548 -> 1804 -> 2333 N): n switches off 64 us before n_h switches on; SLSQP's trial points squeeze that
+    # segment until its dense output cannot be built (scipy: "x must be strictly increasing"), which crashed the
+    # sweep point; such a trial point is now a failed simulation
+    from pathlib import Path
+
+    from dynamics import KneeParameters
+    from ocp import Solution
+
+    solution = Solution.load(Path(__file__).parent / "data" / "minimal-hamstrings-Fmax_h-2333.npz")
+    problem = min_time_extension("minimal+hamstrings", KneeParameters().replace(Fmax_h=2333.0))
+    n, n_h = bang_bang_structure(solution)
+    assert n.values == (1.0, 0.0) and n_h.values == (0.0, 1.0)
+    assert 0 < n_h.switches[0] - n.switches[0] < 1e-4  # measured 6.4e-5 s
+    exact = shoot_switches(solution, problem)
+    assert exact is not None and exact.simulations > 1
+    assert set(exact.switch_times) == {"n", "n_h"}
