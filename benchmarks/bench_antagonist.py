@@ -7,16 +7,16 @@ Run from the repository root::
     PYTHONPATH=. python benchmarks/bench_antagonist.py [--models minimal complete] [--nodes 100] [--repeats 3]
         [--out benchmarks/results/antagonist.txt]
 
-Each model is solved at the target it can reach with the antagonist: full extension (``φ(T) = 0``) on the minimal
-model, ``φ(T) = 0.05`` rad on the others (with the passive hamstrings no full-activation burst brings them within
-1e-4 rad of 0: docs/antagonist.md). The single-input solve uses the same target, so the ratio compares like with
-like. Both use the defaults of ``kneeocp solve min-time`` (LGR-3, L-BFGS, adapted mesh, the guard), from the
-plain simulated guess (``ocp.solve``'s own default; ``kneeocp solve``'s default guess for two inputs is the brake
-guess since 2026-12-16, the ``brake`` row). ``wall_s`` is the whole ``ocp.solve`` call (transcription, guess, IPOPT, guard replay),
-``ipopt_s`` IPOPT's own seconds (every stage); both are medians of ``--repeats`` solves. A solve that fails is
-timed once and reported with IPOPT's status (not repeated). Nothing is tuned to meet the 2 s figure. The row
-``brake`` is the two-input solve from :class:`problems.min_time.BrakeGuess` (quadriceps burst, then the hamstrings)
-instead of the plain simulated guess, same options.
+Each model is solved at the target it can reach with the antagonist: full extension (``φ(T) = 0``) on the minimal model,
+``φ(T) = 0.05`` rad on the others (with the passive hamstrings no full-activation burst brings them within 1e-4 rad of
+0: docs/antagonist.md). The single-input solve uses the same target, so the ratio compares like with like. Both use the
+defaults of ``kneeocp solve min-time`` (LGR-3, L-BFGS, adapted mesh, the guard), from the plain simulated guess
+(``ocp.solve``'s own default; ``kneeocp solve``'s default guess for two inputs is the brake guess since 2026-12-16, the
+``brake`` row). ``wall_s`` is the whole ``ocp.solve`` call (transcription, guess, IPOPT, guard replay), ``ipopt_s``
+IPOPT's own seconds (every stage); both are medians of ``--repeats`` solves. A solve that fails is timed once and
+reported with IPOPT's status (not repeated). Nothing is tuned to meet the 2 s figure. The row ``brake`` is the two-input
+solve from :class:`problems.min_time.BrakeGuess` (quadriceps burst, then the hamstrings) instead of the plain simulated
+guess, same options.
 """
 
 from __future__ import annotations
