@@ -32,33 +32,24 @@ import numpy as np
 
 def _saturate_reduced_model() -> None:
     """Patch the reduced model's muscle (this process only): active-branch velocity ``Vmax·clip((Fv − 1)³, −1, 1)``
-    and an output ``Fce = Ft − Fp``."""
+    and an output ``Fce = Ft − Fp``. The model's own ``muscle`` runs with ``components.force_velocity_inverse``
+    swapped for the saturated inverse, so no equation is copied here."""
     from dynamics import base as B
     from dynamics import components as C
     from dynamics import reduced as R
-    from dynamics._outputs import muscle_outputs
+
+    original = R.Reduced.muscle
+    inverse = C.force_velocity_inverse
 
     def muscle(self, xm, phi, phi_dot, n, p, s):  # the reduced model's muscle with the saturated inverse
-        Ft, a = xm
-        eps_a = None if s is None else s.activation
-        lt = C.tendon_length(Ft, p, s)
-        lm = C.path_length(phi, p) - lt
-        K = C.series_stiffness(a, Ft, p, s)
-        Fp = C.parallel_force(lm, p, s)
-        Fl = C.force_length(lm, p, s)
-        a_safe = p.c + C.ramp(a - p.c, eps_a)
-        Fv = (Ft - Fp) / (a_safe * Fl * p.Fmax)
-        lm_dot_active = p.Vmax * C.clip((Fv - 1.0) ** 3, -1.0, 1.0, None if s is None else s.velocity)
-        lm_dot_passive = K * p.rp * phi_dot / (C.parallel_stiffness(lm, p, s) + K)
-        if s is None:
-            lm_dot = ca.if_else(a > p.c, lm_dot_active, lm_dot_passive)
-        else:
-            on = C.step(a - p.c, eps_a)
-            lm_dot = on * lm_dot_active + (1.0 - on) * lm_dot_passive
-        out = muscle_outputs(lm, lm_dot, a, Ft, p, s)
-        del out["Fd"]
-        out.update(Ft=Ft, lt=lt, Fce=Ft - Fp)
-        return [C.tendon_force_rate(K, p.rp * phi_dot - lm_dot), C.activation_rate(n, a, p, s)], Ft, out
+        width = None if s is None else s.velocity
+        C.force_velocity_inverse = lambda Fv, q: q.Vmax * C.clip((Fv - 1.0) ** 3, -1.0, 1.0, width)
+        try:
+            rates, Ft, out = original(self, xm, phi, phi_dot, n, p, s)
+        finally:
+            C.force_velocity_inverse = inverse
+        out["Fce"] = Ft - out["Fp"]
+        return rates, Ft, out
 
     B.OUTPUT_ORDER = (*B.OUTPUT_ORDER, "Fce")
     B.UNITS = {**B.UNITS, "Fce": "N", "Fce_h": "N"}
