@@ -59,7 +59,7 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="RATIO",
         help="graded mesh: the first/last interval's length over the middle one's (dimensionless); default per "
-        "problem (1, an adapted mesh, for min-time and impulse; 10 for max-force peak/extension)",
+        "problem (1, an adapted mesh, for min-time and max-force peak and impulse; 10 for max-force extension)",
     )
     p.add_argument(
         "--uniform-mesh", action="store_true", help="equal intervals instead of a mesh adapted to the guess' motion"
