@@ -14,6 +14,7 @@ import numpy as np
 
 from dynamics import MODELS, KneeModel, KneeParameters, get_model
 
+from ..numbers import NotANumber, NotFinite, finite_number
 from .errors import CliError
 
 MODEL_CHOICES: tuple[str, ...] = tuple(name.replace("_", "-") for name in MODELS)
@@ -51,12 +52,11 @@ def _number(name: str, text: str, option: str, allow_off: bool = False) -> float
     if allow_off and text.lower() in OFF_WORDS:
         return math.inf
     try:
-        value = float(text)
-    except ValueError:
+        return finite_number(text)
+    except NotANumber:
         raise CliError(f"{option} {name}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise CliError(f"{option} {name}: must be finite, got {text!r}")
-    return value
+    except NotFinite:
+        raise CliError(f"{option} {name}: must be finite, got {text!r}") from None
 
 
 def parse_sets(items: Iterable[str] | None, base: KneeParameters | None = None) -> KneeParameters:

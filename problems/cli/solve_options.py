@@ -20,6 +20,7 @@ from ocp.mesh import MeshKind
 from ocp.options import MAX_INTERVALS
 
 from ..max_force import VARIANTS
+from ..numbers import NotANumber, NotFinite, finite_number
 from ..registry import PROBLEMS
 from ..settings import TARGET_RANGE, Bound, ProblemSettings
 from .arguments import MODEL_CHOICES
@@ -46,10 +47,12 @@ def positive_int(text: str) -> int:
 def positive_float(text: str) -> float:
     """A finite number > 0 (a tolerance), for ``type=``."""
     try:
-        value = float(text)
-    except ValueError:
+        value = finite_number(text)
+    except NotANumber:
         raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
+    except NotFinite:
+        value = -1.0  # refused below, with the same message as a value <= 0
+    if not value > 0:
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
     return value
 
@@ -237,12 +240,13 @@ def parse_bound(item: str) -> tuple[str, Bound]:
             sides.append(None)
             continue
         try:
-            value = float(text)
-        except ValueError:
+            sides.append(finite_number(text))
+        except NotANumber:
             raise CliError(f"--bound {name}: {text!r} is not a number") from None
-        if not math.isfinite(value):
-            raise CliError(f"--bound {name}: limits must be finite numbers (leave a side empty for none), got {text!r}")
-        sides.append(value)
+        except NotFinite:
+            raise CliError(
+                f"--bound {name}: limits must be finite numbers (leave a side empty for none), got {text!r}"
+            ) from None
     lo, hi = sides
     if lo is None and hi is None:
         raise CliError(f"--bound {name}: give LO, HI or both, got {item!r}")

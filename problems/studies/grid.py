@@ -10,6 +10,8 @@ import numpy as np
 
 from dynamics import KneeParameters
 
+from ..numbers import NotANumber, NotFinite, finite_number
+
 MAX_GRID_POINTS = 10_000
 """Largest sweep grid (points, all ``--vary`` together) run without ``--max-points``: at about a second a point
 on the minimal model, a grid this size is a night on two cores; beyond it a typo (``Bm=0:500:100000000``) would
@@ -19,12 +21,11 @@ otherwise build a grid that cannot finish."""
 def _number(name: str, text: str, what: str) -> float:
     """A range end as written: a finite number (``1e400`` overflows to inf and is refused as written)."""
     try:
-        value = float(text)
-    except ValueError:
+        return finite_number(text)
+    except NotANumber:
         raise ValueError(f"--vary {name}: {what} {text.strip()!r} is not a number") from None
-    if not math.isfinite(value):
-        raise ValueError(f"--vary {name}: {what} {text.strip()!r} is not a finite number")
-    return value
+    except NotFinite:
+        raise ValueError(f"--vary {name}: {what} {text.strip()!r} is not a finite number") from None
 
 
 def _linear(name: str, spec: str, max_count: int) -> list[float]:
