@@ -84,6 +84,10 @@ class Model(abc.ABC):
     extra_scales: ClassVar[Mapping[str, float]] = {}
     limit_state: ClassVar[str | None] = None
     smooth_note: ClassVar[str] = ""
+    activation_threshold: ClassVar[bool] = False
+    """Whether the fibre velocity switches branch where the activation crosses a threshold (the reduced model's
+    ``a = c``, spec 5.22): below it the active branch has no effect, so an optimiser cannot see what switching a
+    muscle on would do (a problem that must do so widens ``Smoothing.activation``: problems/smoothing.py)."""
 
     @abc.abstractmethod
     def evaluate(self, x: Any, u: Any, p: Any, s: Smoothing | None) -> tuple[list[Expr], dict[str, Expr]]:

@@ -28,6 +28,7 @@ class Reduced(KneeModel):
 
     base_name = "reduced"
     base_title = "reduced"
+    activation_threshold = True
     muscle_states = ("Ft", "a")
     muscle_outputs = ("Ft", "lm", "lt", "lm_dot", "Fact", "Fp", "Fl", "Fv", "Kt")
     smooth_note = (

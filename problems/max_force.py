@@ -6,8 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from dynamics import Burst, Control, KneeParameters, PiecewiseConstant, get_model
+from dynamics.components import Smoothing
 from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MaximizeIntegral, OcpProblem
 from ocp.multistart import MultiStartResult, solve_multistart
+
+from .smoothing import reactivation_smoothing
 
 VARIANTS = ("peak", "extension", "impulse")
 
@@ -26,7 +29,8 @@ def max_tendon_force(
     """The maximum-tendon-force problem; ``variant`` says what is maximised:
 
     * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.001, t_final or 1] s`` (minus the tie-break above),
-      subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak.
+      subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak (its countermovement
+      switches the quadriceps on again, so a threshold model gets :func:`~problems.smoothing.reactivation_smoothing`).
     * ``extension``: the same with ``φ̇ ≤ 0`` throughout — the leg only ever extends (the literal reading of
       "the most force in the tendon during extension").
     * ``impulse``: ``∫₀ᵀ Ft dt`` over the fixed horizon ``T = t_final`` (default 0.3 s).
@@ -55,6 +59,7 @@ def max_tendon_force(
         objective=MaximizeFinalOutput("Ft", time_weight=TIE_WEIGHT),
         final_time=FreeTime(0.001, upper, min(0.1, upper)),
         bounds=bounds,
+        smoothing=Smoothing() if variant == "extension" else reactivation_smoothing(m, Smoothing()),
         description=(
             "maximise the tendon force Ft(t_f) at a free t_f"
             + (" with phi_dot <= 0 throughout (extension only)" if variant == "extension" else "")

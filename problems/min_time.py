@@ -13,6 +13,8 @@ from ocp import FreeTime, Guess, GuessSpec, MinimizeFinalTime, OcpProblem, Simul
 from ocp.collocation import input_bounds
 from ocp.guess import GuessRun
 
+from .smoothing import reactivation_smoothing
+
 MIN_TIME_SMOOTHING = {"complete": Smoothing(force=0.1)}
 """The optimiser's smoothing for minimum-time extension where it is not :class:`Smoothing`'s default.
 
@@ -30,11 +32,14 @@ hundredths of a rad/s) where the quadriceps barely beat the passive hamstrings, 
 
 
 def min_time_smoothing(model: str) -> Smoothing:
-    """The smoothing :func:`min_time_extension` uses for ``model`` (see :data:`MIN_TIME_SMOOTHING` and
-    :data:`ANTAGONIST_VELOCITY_SMOOTHING`)."""
+    """The smoothing :func:`min_time_extension` uses for ``model`` (see :data:`MIN_TIME_SMOOTHING`,
+    :data:`ANTAGONIST_VELOCITY_SMOOTHING` and, with the antagonist, whose brake switches the silent hamstrings on,
+    :func:`problems.smoothing.reactivation_smoothing`)."""
     m = get_model(model)
     base = MIN_TIME_SMOOTHING.get(m.base_name, Smoothing())
-    return replace(base, velocity=ANTAGONIST_VELOCITY_SMOOTHING) if m.antagonist else base
+    if not m.antagonist:
+        return base
+    return reactivation_smoothing(m, replace(base, velocity=ANTAGONIST_VELOCITY_SMOOTHING))
 
 
 def min_time_extension(
