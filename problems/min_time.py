@@ -31,15 +31,17 @@ hundredths of a rad/s) where the quadriceps barely beat the passive hamstrings, 
 (docs/decisions.md#antagonist-smoothing)."""
 
 
-def min_time_smoothing(model: str) -> Smoothing:
-    """The smoothing :func:`min_time_extension` uses for ``model`` (see :data:`MIN_TIME_SMOOTHING`,
-    :data:`ANTAGONIST_VELOCITY_SMOOTHING` and, with the antagonist, whose brake switches the silent hamstrings on,
-    :func:`problems.smoothing.reactivation_smoothing`)."""
+def min_time_smoothing(model: str, silent_antagonist: bool = False) -> Smoothing:
+    """The smoothing :func:`min_time_extension` uses for ``model`` (see :data:`MIN_TIME_SMOOTHING` and
+    :data:`ANTAGONIST_VELOCITY_SMOOTHING`); with a free antagonist, whose brake switches the silent hamstrings on,
+    also :func:`problems.smoothing.reactivation_smoothing` (not for a ``silent_antagonist``, ``n_h`` bounded to 0:
+    nothing switches on, and the wider window made its N = 60 solve fail)."""
     m = get_model(model)
     base = MIN_TIME_SMOOTHING.get(m.base_name, Smoothing())
     if not m.antagonist:
         return base
-    return reactivation_smoothing(m, replace(base, velocity=ANTAGONIST_VELOCITY_SMOOTHING))
+    base = replace(base, velocity=ANTAGONIST_VELOCITY_SMOOTHING)
+    return base if silent_antagonist else reactivation_smoothing(m, base)
 
 
 def min_time_extension(

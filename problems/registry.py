@@ -18,7 +18,7 @@ from dynamics import Burst, Control, KneeParameters, PiecewiseConstant
 from ocp import OcpProblem
 
 from .max_force import VARIANTS, guess_controls, max_tendon_force
-from .min_time import BrakeGuess, min_time_extension
+from .min_time import BrakeGuess, min_time_extension, min_time_smoothing
 from .settings import ProblemSettings
 
 ALTERNATIVE_BURSTS = (0.15, 0.3, 0.1, 0.25, 0.2)
@@ -91,8 +91,11 @@ def _min_time(
     t_final: float | None,
     settings: ProblemSettings = DEFAULT_SETTINGS,
 ) -> OcpProblem:
-    """Min-time extension to ``φ(T) = settings.target_angle``, with the settings' bounds and effort."""
-    return settings.apply(min_time_extension(model, params, target_phi=settings.target_angle))
+    """Min-time extension to ``φ(T) = settings.target_angle``, with the settings' bounds and effort (and the
+    smoothing of a silent antagonist when the bounds hold ``n_h`` at 0)."""
+    smoothing = min_time_smoothing(model, silent_antagonist=settings.bounds.get("n_h", (None, None))[1] == 0.0)
+    problem = min_time_extension(model, params, target_phi=settings.target_angle, smoothing=smoothing)
+    return settings.apply(problem)
 
 
 def _max_force(
