@@ -7,7 +7,9 @@ commands without running them, `--only NAME ...` runs some of them. Each study i
 (`docs/compare-min-time/MODEL.npz`, the same solve as the comparison's row) so that the switch times quoted in
 `docs/README.md` have a table: `docs/compare-min-time/switch_times.csv`. `tests/test_docs_numbers.py` checks
 the numbers quoted in `docs/README.md` against these tables, and that the command block there is this list.
-About 10 minutes on 2 cores.
+The last four run `docs/certified/run.py` (the certification report of `docs/certified.md`), one part each, so that
+one problem's rows can be re-run alone (``--only certified-max-force``). About 10 minutes on 2 cores, and about
+20 more for the certification report.
 """
 
 from __future__ import annotations
@@ -31,10 +33,13 @@ class Study:
     name: str
     args: tuple[str, ...]
     out: str | None = None
+    script: str | None = None
+    """A Python script (relative to the repository root) run with ``args`` instead of ``kneeocp``; it writes its own
+    files (``out`` is then ``None``)."""
 
     def command(self) -> str:
-        """The command as `docs/README.md` shows it (``kneeocp ...``)."""
-        return shlex.join(("kneeocp", *self.args))
+        """The command as `docs/README.md` shows it (``kneeocp ...``, or ``python SCRIPT ...``)."""
+        return shlex.join(("python", self.script, *self.args) if self.script else ("kneeocp", *self.args))
 
 
 STUDIES: tuple[Study, ...] = (
@@ -81,6 +86,10 @@ STUDIES: tuple[Study, ...] = (
         )
         for model in MODELS
     ),
+    *(
+        Study(f"certified-{part}", ("--only", part), script="docs/certified/run.py")
+        for part in ("min-time", "max-force", "reproducible", "unreachable")
+    ),
 )
 """Every command, in the order `docs/README.md` lists them (the sweeps also get ``--overwrite --no-progress``
 when run, so that a committed journal is replaced rather than refused)."""
@@ -91,6 +100,8 @@ SWITCH_COLUMNS = ("model", "final_time", "full_until", "off_from", "intermediate
 
 def run_args(study: Study) -> list[str]:
     """The arguments actually run: a sweep replaces the committed journal of its folder."""
+    if study.script:
+        return [sys.executable, study.script, *study.args]
     extra = ["--overwrite", "--no-progress"] if study.args[0] == "sweep" else []
     return [sys.executable, "-m", "problems", *study.args, *extra]
 
