@@ -127,3 +127,31 @@ def test_a_sliver_between_two_inputs_switches_is_no_crash():
     exact = shoot_switches(solution, problem)
     assert exact is not None and exact.simulations > 1
     assert set(exact.switch_times) == {"n", "n_h"}
+
+
+@pytest.mark.slow
+def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
+    # issue 13, item 5, through the sweep's own code paths (run_sweep, its journal and --resume): the complete model
+    # over Bm = 100, 257.1 N*s/m in one chain. Uninterrupted, the default point is warm-started from Bm = 100 and keeps
+    # the mesh optimum T = 0.271391 s; resumed from a journal holding only the Bm = 100 point (what a sweep killed after
+    # it leaves: the journal and sweep_config.json), it is solved cold, T = 0.271437 s (the mesh optima 1.7e-4 apart).
+    # Shot on the exact model both give 0.2713624 s (docs/certified.md, measured 1e-10 apart)
+    import shutil
+
+    from problems.studies.spec import StudySpec
+    from problems.studies.sweep import CONFIG, JOURNAL, run_sweep
+
+    spec, vary = StudySpec(problem="min-time"), [("Bm", [100.0, 257.1])]
+    swept = run_sweep(spec, "complete", vary, tmp_path / "sweep", workers=1, progress=False)
+    resumed_dir = tmp_path / "resumed"
+    resumed_dir.mkdir()
+    shutil.copy(tmp_path / "sweep" / CONFIG, resumed_dir / CONFIG)
+    first = (tmp_path / "sweep" / JOURNAL).read_text().splitlines(keepends=True)[0]
+    (resumed_dir / JOURNAL).write_text(first)
+    resumed = run_sweep(spec, "complete", vary, resumed_dir, workers=1, progress=False, resume=True)
+    assert resumed[0] == {k: v for k, v in swept[0].items() if k != "_key"}  # the journal's point, kept
+    in_sweep, after_resume = swept[1], resumed[1]
+    assert in_sweep["warm_started"] and not after_resume["warm_started"]  # two different paths to the point
+    assert abs(in_sweep["final_time"] - after_resume["final_time"]) > 1e-5  # the mesh optima differ
+    assert after_resume["exact_final_time"] == pytest.approx(in_sweep["exact_final_time"], rel=1e-6)
+    assert in_sweep["exact_final_time"] == pytest.approx(0.2713624, abs=1e-7)
