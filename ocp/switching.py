@@ -3,8 +3,10 @@
 A piecewise-constant transcription can only switch an input at a mesh node; between nodes the optimiser puts an
 intermediate value on the one interval that holds the switch (``n ≈ 0.67`` for one ms at ``n = 1`` and half a ms
 at 0), the mesh's approximation of a switch. :func:`bang_bang_structure` recognises such an optimum — every input
-at one of its bounds except in short switch windows between arcs at different bounds — and estimates each switch
-time so that the window keeps its ``∫u dt``. :func:`shoot_switches` then takes the switch times (and a free final
+at one of its bounds except in short switch windows between arcs at different bounds, and in short windows of
+noise near an arc's bound (:data:`NOISE_SHARE`: the optimum a warm start reaches may keep an interval at 0.94 inside
+its full arc, or a blip over its last intervals), which join the arc — and estimates each switch time so that the
+window keeps its ``∫u dt``. :func:`shoot_switches` then takes the switch times (and a free final
 time) as the only unknowns, integrates the exact, unsmoothed model under the ideal bang-bang inputs, and solves
 the small problem left: with as many unknowns as terminal conditions (one switch and a free final time, the
 minimum-time case) the terminal conditions are a root to find (MINPACK's hybrid method), otherwise the objective
@@ -45,6 +47,14 @@ reports no progress: it is then at the simulations' noise (rtol 1e-10)."""
 
 WINDOW_SHARE = 0.02
 """A switch window may span at most this share of the final time."""
+
+NOISE_SHARE = 0.25
+"""A short window (at most :data:`WINDOW_SHARE` of ``T``) between two arcs at the same bound, or before the first or
+after the last arc, whose mean distance from that bound is below this share of the input's range is the mesh's
+noise, not a switch: it joins the arc(s). Measured on the complete model's min-time optima that a sweep or a resumed
+sweep reaches (docs/certified.md): single intervals at ``n`` = 0.943, 0.992, 0.932 inside the full arc and
+re-excitation blips of 0.058–0.281 over the last two intervals, mean distances 0.008–0.19; a dip to 0.5 between
+two full arcs stays a dip (not bang-bang)."""
 
 
 @dataclass(frozen=True)
@@ -88,9 +98,10 @@ def _one_input(
         if label[k] >= 0 and (j - k + 1 >= MIN_ARC or k == 0 or j == u.size - 1):
             arcs.append((k, j, int(label[k])))
         k = j + 1
+    nodes = solution.t
+    arcs = _absorb_noise(arcs, u, nodes, lo, hi, solution.t_final)
     if not arcs or arcs[0][0] != 0 or arcs[-1][1] != u.size - 1:
         return None
-    nodes = solution.t
     values, switches = [lo if arcs[0][2] == 0 else hi], []
     for (_, end, a), (start, _, b) in zip(arcs[:-1], arcs[1:], strict=True):
         if a == b:
@@ -105,6 +116,39 @@ def _one_input(
         switches.append(t0 + min(max(share, 0.0), t1 - t0))
         values.append(vb)
     return tuple(float(v) for v in values), tuple(switches)
+
+
+def _absorb_noise(
+    arcs: list[tuple[int, int, int]], u: np.ndarray, nodes: np.ndarray, lo: float, hi: float, T: float
+) -> list[tuple[int, int, int]]:
+    """``arcs`` (first interval, last interval, bound label) with each :data:`NOISE_SHARE` window joined to its arcs:
+    between two arcs at the same bound, before the first arc and after the last."""
+    if not arcs:
+        return arcs
+    h = np.diff(nodes)
+
+    def noise(first: int, last: int, label: int) -> bool:
+        """Whether intervals ``first..last`` are a short window near the bound ``label`` (mean distance, by length)."""
+        if last < first:
+            return True
+        span = float(np.sum(h[first : last + 1]))
+        bound = (lo, hi)[label]
+        distance = float(np.sum(h[first : last + 1] * np.abs(u[first : last + 1] - bound))) / span
+        return span <= WINDOW_SHARE * T and distance < NOISE_SHARE * (hi - lo)
+
+    merged = [arcs[0]]
+    for start, end, label in arcs[1:]:
+        p_start, p_end, p_label = merged[-1]
+        if label == p_label and noise(p_end + 1, start - 1, label):
+            merged[-1] = (p_start, end, label)
+        else:
+            merged.append((start, end, label))
+    first, last = merged[0], merged[-1]
+    if first[0] > 0 and noise(0, first[0] - 1, first[2]):
+        merged[0] = (0, first[1], first[2])
+    if last[1] < u.size - 1 and noise(last[1] + 1, u.size - 1, last[2]):
+        merged[-1] = (merged[-1][0], u.size - 1, last[2])
+    return merged
 
 
 @dataclass(frozen=True)

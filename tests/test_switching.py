@@ -35,10 +35,29 @@ def test_two_switches_and_an_upper_bound_below_one():
 
 
 @pytest.mark.parametrize(
+    ("u", "switch"),
+    [
+        # the complete model's optimum at Bm = 257.1 N*s/m warm-started from 180 inside a sweep: one interval at 0.943
+        # inside the full arc (mean distance 0.057 from 1), then the switch interval at 0.378
+        ([1.0] * 50 + [0.943] + [1.0] * 20 + [0.378] + [0.0] * 20, 0.071378),
+        # the cold optimum at Bm = 180 after a resume: the switch window, then a blip of 0.058 and 0.273 over the last
+        # two intervals (mean distance 0.166 from 0)
+        ([1.0] * 50 + [0.874, 0.09, 0.09] + [0.0] * 120 + [0.058, 0.273], 0.051054),
+        ([0.9] + [1.0] * 50 + [0.0] * 20, 0.051),  # a first interval near the first arc's bound
+    ],
+)
+def test_noise_near_an_arcs_bound_joins_the_arc(u, switch):
+    values, switches = _one_input(_mesh(u), np.array(u), 0.0, 1.0)
+    assert values == (1.0, 0.0)
+    assert switches == pytest.approx((switch,), abs=1e-12)  # the switch window's integral kept, the noise ignored
+
+
+@pytest.mark.parametrize(
     "u",
     [
         [1.0] * 50 + [0.5] * 3 + [0.0] * 50,  # a 3 ms window in 103 ms: more than 2 % of T
-        [1.0] * 50 + [0.5] + [1.0] * 50,  # a dip between two arcs at the same bound
+        [1.0] * 50 + [0.5] + [1.0] * 50,  # a dip between two arcs at the same bound, half-way to the other
+        [1.0] * 50 + [0.0] * 2 + [1.0] * 50,  # a short pulse off between two full arcs: not noise
         [0.5] * 100,  # a plateau
         [0.5] + [1.0] * 99,  # an intermediate first interval
     ],
@@ -132,16 +151,18 @@ def test_a_sliver_between_two_inputs_switches_is_no_crash():
 @pytest.mark.slow
 def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
     # issue 13, item 5, through the sweep's own code paths (run_sweep, its journal and --resume): the complete model
-    # over Bm = 100, 257.1 N*s/m in one chain. Uninterrupted, the default point is warm-started from Bm = 100 and keeps
-    # the mesh optimum T = 0.271391 s; resumed from a journal holding only the Bm = 100 point (what a sweep killed after
-    # it leaves: the journal and sweep_config.json), it is solved cold, T = 0.271437 s (the mesh optima 1.7e-4 apart).
-    # Shot on the exact model both give 0.2713624 s (docs/certified.md, measured 1e-10 apart)
+    # over Bm = 100, 180, 257.1 N*s/m in one chain. Uninterrupted, 180 is warm-started from 100 and 257.1 from 180;
+    # resumed from a journal holding only the Bm = 100 point (what a sweep killed after it leaves: the journal and
+    # sweep_config.json), 180 is solved cold and 257.1 warm from that. The mesh optima differ by 1e-4 relative (T at
+    # 257.1: 0.2713791 s in the sweep, 0.2713646 s resumed, 0.2714368 s cold) and two of them hold noise near the
+    # bounds (NOISE_SHARE); shot on the exact model they agree to 3e-10 (docs/certified.md): 0.2625400 s at 180,
+    # 0.2713624 s at 257.1, the cold solve's exact T
     import shutil
 
     from problems.studies.spec import StudySpec
     from problems.studies.sweep import CONFIG, JOURNAL, run_sweep
 
-    spec, vary = StudySpec(problem="min-time"), [("Bm", [100.0, 257.1])]
+    spec, vary = StudySpec(problem="min-time"), [("Bm", [100.0, 180.0, 257.1])]
     swept = run_sweep(spec, "complete", vary, tmp_path / "sweep", workers=1, progress=False)
     resumed_dir = tmp_path / "resumed"
     resumed_dir.mkdir()
@@ -150,8 +171,8 @@ def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
     (resumed_dir / JOURNAL).write_text(first)
     resumed = run_sweep(spec, "complete", vary, resumed_dir, workers=1, progress=False, resume=True)
     assert resumed[0] == {k: v for k, v in swept[0].items() if k != "_key"}  # the journal's point, kept
-    in_sweep, after_resume = swept[1], resumed[1]
-    assert in_sweep["warm_started"] and not after_resume["warm_started"]  # two different paths to the point
-    assert abs(in_sweep["final_time"] - after_resume["final_time"]) > 1e-5  # the mesh optima differ
-    assert after_resume["exact_final_time"] == pytest.approx(in_sweep["exact_final_time"], rel=1e-6)
-    assert in_sweep["exact_final_time"] == pytest.approx(0.2713624, abs=1e-7)
+    assert swept[1]["warm_started"] and not resumed[1]["warm_started"]  # two different paths to Bm = 180
+    for in_sweep, after_resume, exact in zip(swept[1:], resumed[1:], (0.2625400, 0.2713624), strict=True):
+        assert abs(in_sweep["final_time"] - after_resume["final_time"]) > 1e-6  # the mesh optima differ
+        assert after_resume["exact_final_time"] == pytest.approx(in_sweep["exact_final_time"], rel=1e-6)
+        assert in_sweep["exact_final_time"] == pytest.approx(exact, abs=1e-7)
