@@ -14,7 +14,8 @@ replaces its own rows and keeps the others. Each solve's JSON and printed output
 model from a cold solve, a warm start from the Bm = 100 N*s/m optimum, an uninterrupted sweep over
 Bm = 100, 180, 257.1, the same sweep interrupted (SIGINT after its first point) and resumed, and on a local Dask
 cluster: ``reproducible.csv``. ``unreachable`` runs ``kneeocp solve min-time --model complete --set Bm=500``:
-``unreachable.csv``. Afterwards the tables of ``docs/certified.md`` between its ``generated`` markers are rewritten
+``unreachable.csv``, and solves the reachability problem behind its verdict on N = 100, 200 and 400 intervals:
+``reachability.csv``. Afterwards the tables of ``docs/certified.md`` between its ``generated`` markers are rewritten
 from the CSV files; the prose around them is not.
 """
 
@@ -123,6 +124,25 @@ REPRODUCIBLE_COLUMNS = (
 Bm (the cold solve at Bm = 257.1; the uninterrupted sweep's point at 180)."""
 
 UNREACHABLE_COLUMNS = ("model", "Bm", "outcome", "status", "final_time", "closest_phi", "message", "wall_seconds")
+
+REACH_MESHES = (100, 200, 400)
+"""Meshes on which ``unreachable`` solves the reachability problem of the complete model at Bm = 500 itself."""
+
+REACH_COLUMNS = (
+    "nodes",
+    "status",
+    "iterations",
+    "final_time",
+    "mesh_final_phi",
+    "replay_min_phi",
+    "own_model_error",
+    "own_model_state",
+    "seconds",
+)
+"""``reachability.csv``: the reachability optimum (``min φ(T)`` from the 0.6 s burst, as ``solve`` asks it) per mesh:
+``φ(T)`` on the optimiser's mesh, the smallest ``φ`` of its exact-model replay, and how far the control replayed on
+the optimiser's own smoothed model strays from the optimiser's trajectory (worst state, in tolerances of
+``ocp.refine.Accuracy``; above 1 the mesh does not resolve the motion it reports)."""
 
 
 def _cli(args: Iterable[str]) -> list[str]:
@@ -367,6 +387,61 @@ def unreachable() -> dict[str, Any]:
     return row | {"outcome": outcome, "status": status, "closest_phi": closest, "message": words}
 
 
+def reachability() -> list[dict[str, Any]]:
+    """The rows of ``reachability.csv`` (see :data:`REACH_COLUMNS`)."""
+    import numpy as np
+
+    from dynamics import Burst, KneeParameters, SimulationFailed, simulate
+    from ocp import CollocationOptions, IpoptSettings, SolveFailed, replay, solve
+    from ocp.guess import SimulatedGuess
+    from ocp.reach import reachability_problem
+    from ocp.refine import Accuracy
+    from problems.min_time import min_time_extension
+
+    reach = reachability_problem(min_time_extension("complete", KneeParameters(Bm=500.0)))
+    tol = Accuracy().tolerances(reach.model)[:, None]
+    rows: list[dict[str, Any]] = []
+    for nodes in REACH_MESHES:
+        started = time.perf_counter()
+        options = CollocationOptions(n_intervals=nodes, ipopt=IpoptSettings(print_level=0))
+        try:
+            sol = solve(reach, options, SimulatedGuess(Burst(0.0, 0.6)))
+        except SolveFailed as exc:
+            rows.append({"nodes": nodes, "status": exc.status, "seconds": round(time.perf_counter() - started, 1)})
+            continue
+        t = sol.dense_times()
+        try:
+            own = simulate(
+                reach.model,
+                reach.params,
+                sol.control_function(),
+                sol.t_final,
+                reach.initial_state(),
+                rtol=1e-10,
+                atol_scale=1e-11,
+                smoothing=reach.smoothing,
+            )
+            ratios = np.max(np.abs(own.state_at(t) - sol.evaluate(t)) / tol, axis=1)
+        except SimulationFailed:
+            ratios = np.full(len(reach.model.state_names), np.inf)
+        worst = int(np.argmax(ratios))
+        rows.append(
+            {
+                "nodes": nodes,
+                "status": sol.status,
+                "iterations": sol.iterations,
+                "final_time": sol.t_final,
+                "mesh_final_phi": sol.objective,
+                "replay_min_phi": replay(sol).min_phi,
+                "own_model_error": float(ratios[worst]),
+                "own_model_state": reach.model.state_names[worst],
+                "seconds": round(time.perf_counter() - started, 1),
+            }
+        )
+        print(f"reachability N = {nodes}: {rows[-1]}", flush=True)
+    return rows
+
+
 def _read(name: str) -> list[dict[str, str]]:
     path = OUT / name
     return list(csv.DictReader(open(path, newline=""))) if path.exists() else []
@@ -514,6 +589,7 @@ def reproducible_tables() -> str:
 
 
 def unreachable_table() -> str:
+    """The markdown tables of ``unreachable.csv`` and ``reachability.csv``."""
     rows = _read("unreachable.csv")
     if not rows:
         return ""
@@ -532,6 +608,35 @@ def unreachable_table() -> str:
             r["wall_seconds"],
         ]
         out.append("| " + " | ".join(cells) + " |")
+    reach = _read("reachability.csv")
+    if reach:
+        fields = "status | iterations | final_time | mesh_final_phi | replay_min_phi | own_model_error | - | seconds"
+        out += [
+            "",
+            "The reachability problem itself (`min φ(T)` over every excitation and `T` up to 1 s, from the 0.6 s "
+            "burst):",
+            "",
+            f"<!-- table certified/reachability.csv by nodes: {fields} -->",
+            "| N | status | iterations | T [s] | φ(T) optimiser [rad] | min φ replay [rad] "
+            "| own-model replay error [tol.] | in | seconds |",
+            "|---" * 9 + "|",
+        ]
+        for r in reach:
+            if not r["final_time"]:
+                out.append(f"| {r['nodes']} | `{r['status']}` |" + " |" * 7)
+                continue
+            cells = [
+                r["nodes"],
+                f"`{r['status']}`",
+                r["iterations"],
+                f"{float(r['final_time']):.4f}",
+                _g(r["mesh_final_phi"]),
+                _g(r["replay_min_phi"], 3),
+                f"{float(r['own_model_error']):.0f}",
+                r["own_model_state"],
+                r["seconds"],
+            ]
+            out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 
 
@@ -580,6 +685,7 @@ def main(argv: list[str] | None = None) -> int:
         row = unreachable()
         print(f"unreachable: {row['outcome']} {row['status']}", flush=True)
         _merge(OUT / "unreachable.csv", UNREACHABLE_COLUMNS, [row], ("model", "Bm"))
+        _merge(OUT / "reachability.csv", REACH_COLUMNS, reachability(), ("nodes",))
     rewrite_page()
     return 0
 
