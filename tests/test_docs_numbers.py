@@ -1,5 +1,5 @@
-"""The numbers `docs/README.md`, `benchmarks/README.md` and `README.md` quote match the committed tables they name,
-to the digits printed (issue 15, item 8).
+"""The numbers `docs/README.md`, `docs/certified.md`, `benchmarks/README.md` and `README.md` quote match the committed
+tables they name, to the digits printed (issue 15, item 8).
 
 Each table of such a page is preceded by a comment naming its source (relative to the page) and a field per column:
 
@@ -184,9 +184,15 @@ def _check_quote(lineno: int, comment: str, text: str, base: Path) -> int:
     return count
 
 
-PAGES = {"docs/README.md": (8, 124, 19), "benchmarks/README.md": (3, 102, 14), "README.md": (0, 0, 3)}
+PAGES = {
+    "docs/README.md": (8, 124, 19),
+    "benchmarks/README.md": (3, 102, 14),
+    "README.md": (0, 0, 3),
+    "docs/certified.md": (9, 300, 10),
+}
 """Each page that quotes tables (its sources relative to its folder): at least this many tables, table numbers and
-quoted numbers (the counts of 2026-12-16), so a page whose comments stopped matching cannot pass by checking nothing."""
+quoted numbers (the counts of 2026-12-16), so a page whose comments stopped matching cannot pass by checking nothing.
+`docs/certified.md` held 381 table numbers; its floor leaves room for a re-run with fewer refinement rounds."""
 
 
 @pytest.mark.parametrize("page", PAGES)
