@@ -299,12 +299,14 @@ def shoot_switches(
 
     def path(zs: np.ndarray) -> np.ndarray:
         traj, _ = run(zs)
-        if traj is None or limit is None:
+        if limit is None:
             return np.array([-1.0 if traj is None else 0.0])
-        # φ ≥ 0 on the path and each input's switches in order within [0, T]
+        # φ ≥ 0 on the path and each input's switches in order within [0, T]; the same length whether or not the
+        # simulation failed (SLSQP's finite differences need it: a failed trial point crashed them)
         parts, T = unpack(zs * scale)
         order = np.concatenate([np.diff(np.concatenate([[0.0], s, [T]])) for s in parts]) / scale
-        return np.concatenate([[traj.extremum(limit, "min")[0] / model.scale(limit)], order])
+        lowest = -1.0 if traj is None else traj.extremum(limit, "min")[0] / model.scale(limit)
+        return np.concatenate([[lowest], order])
 
     if problem.terminal and len(problem.terminal) == z0.size:
         # as many unknowns as terminal conditions (one switch and a free T, the minimum-time case): a root

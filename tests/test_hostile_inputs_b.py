@@ -70,8 +70,11 @@ def saved(solution: Solution, tmp_path: Path) -> Path:
 # --- item 5: an optimum whose replay misses the target is uncertified ------------------------------------------
 
 
+@pytest.mark.slow
 def test_item5_a_solve_whose_replay_misses_the_target_is_uncertified(capsys, tmp_path):
-    # issue 17 item 5: Mm = 1e-9 "Solve_Succeeded", its replay ends 0.041 rad from extension at -0.57 rad/s
+    # issue 17 item 5: Mm = 1e-9 "Solve_Succeeded", its replay ends 0.041 rad from extension at -0.57 rad/s. Slow: 723
+    # iterations, then the exact-switching shooting of its 1 -> 0 -> 1 -> 0 input (about 25 s, not converged;
+    # docs/decisions.md#certification-report)
     js = tmp_path / "mm.json"
     code, out, err = _cli(
         capsys, "solve", "min-time", "--model", "complete", "--set", "Mm=1e-9", "--quiet", "--json", str(js)

@@ -99,10 +99,10 @@ CERTIFIED_COLUMNS = (
     "reason",
 )
 """``certified.csv``: a ``round_*`` column lists every refinement round, ``;``-separated (the first round is the
-unrefined solve; its iterations and seconds are the whole default solve's, multi-start included); ``replay_*`` and
-``min_phi_*`` are the returned solution's (the last round's): the replay's worst deviation over the dense grid in
-tolerances and its state, its worst and final ``φ`` deviation [rad], and the dense minimum of ``φ`` on the
-optimiser's interpolant and on the replay [rad]. ``load`` is the machine's one-minute load average at the start."""
+unrefined solve; its iterations and seconds are those of the solution it kept, the best start of a multi-start);
+``replay_*`` and ``min_phi_*`` are the returned solution's (the last round's): the replay's worst deviation over the
+dense grid in tolerances and its state, its worst and final ``φ`` deviation [rad], and the dense minimum of ``φ`` on
+the optimiser's interpolant and on the replay [rad]. ``load`` is the machine's one-minute load average at the start."""
 
 REPRODUCIBLE_COLUMNS = (
     "model",
