@@ -169,9 +169,9 @@ def local_errors(solution: Solution, accuracy: Accuracy, samples: int = SAMPLES_
     return errors
 
 
-def own_model_error(solution: Solution, accuracy: Accuracy) -> float:
-    """The worst deviation, in tolerances, of the control replayed on the optimiser's own (smoothed) model from the
-    optimiser's trajectory: what the mesh alone costs (``inf`` if the integration fails)."""
+def own_model_errors(solution: Solution, accuracy: Accuracy) -> np.ndarray:
+    """Per state, the worst deviation, in tolerances, of the control replayed on the optimiser's own (smoothed)
+    model from the optimiser's trajectory: what the mesh alone costs (``inf`` everywhere if the integration fails)."""
     problem = solution.problem
     try:
         traj = simulate(
@@ -185,10 +185,15 @@ def own_model_error(solution: Solution, accuracy: Accuracy) -> float:
             smoothing=problem.smoothing,
         )
     except SimulationFailed:
-        return math.inf
+        return np.full(problem.model.n_states, math.inf)
     t = solution.dense_times()
     tol = accuracy.tolerances(problem.model)[:, None]
-    return float(np.max(np.abs(traj.state_at(t) - solution.evaluate(t)) / tol))
+    return np.max(np.abs(traj.state_at(t) - solution.evaluate(t)) / tol, axis=1)
+
+
+def own_model_error(solution: Solution, accuracy: Accuracy) -> float:
+    """The largest of :func:`own_model_errors`: the own-model replay's worst deviation over every state."""
+    return float(np.max(own_model_errors(solution, accuracy)))
 
 
 def replay_error(report: ReplayReport, model: Any, accuracy: Accuracy) -> tuple[float, str]:

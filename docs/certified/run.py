@@ -391,15 +391,14 @@ def reachability() -> list[dict[str, Any]]:
     """The rows of ``reachability.csv`` (see :data:`REACH_COLUMNS`)."""
     import numpy as np
 
-    from dynamics import Burst, KneeParameters, SimulationFailed, simulate
+    from dynamics import Burst, KneeParameters
     from ocp import CollocationOptions, IpoptSettings, SolveFailed, replay, solve
     from ocp.guess import SimulatedGuess
     from ocp.reach import reachability_problem
-    from ocp.refine import Accuracy
+    from ocp.refine import Accuracy, own_model_errors
     from problems.min_time import min_time_extension
 
     reach = reachability_problem(min_time_extension("complete", KneeParameters(Bm=500.0)))
-    tol = Accuracy().tolerances(reach.model)[:, None]
     rows: list[dict[str, Any]] = []
     for nodes in REACH_MESHES:
         started = time.perf_counter()
@@ -409,21 +408,7 @@ def reachability() -> list[dict[str, Any]]:
         except SolveFailed as exc:
             rows.append({"nodes": nodes, "status": exc.status, "seconds": round(time.perf_counter() - started, 1)})
             continue
-        t = sol.dense_times()
-        try:
-            own = simulate(
-                reach.model,
-                reach.params,
-                sol.control_function(),
-                sol.t_final,
-                reach.initial_state(),
-                rtol=1e-10,
-                atol_scale=1e-11,
-                smoothing=reach.smoothing,
-            )
-            ratios = np.max(np.abs(own.state_at(t) - sol.evaluate(t)) / tol, axis=1)
-        except SimulationFailed:
-            ratios = np.full(len(reach.model.state_names), np.inf)
+        ratios = own_model_errors(sol, Accuracy())
         worst = int(np.argmax(ratios))
         rows.append(
             {
