@@ -3,13 +3,27 @@ hyperextending (the thesis' second open question, Chapter VIII)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 from dynamics import Burst, Control, KneeParameters, PiecewiseConstant, get_model
 from dynamics.components import Smoothing
-from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MaximizeIntegral, OcpProblem
+from ocp import (
+    CollocationOptions,
+    FreeTime,
+    Guess,
+    GuessSpec,
+    MaximizeFinalOutput,
+    MaximizeIntegral,
+    OcpProblem,
+    SimulatedGuess,
+)
+from ocp.guess import GuessRun
 from ocp.multistart import MultiStartResult, solve_multistart
 
+from .settings import antagonist_free
 from .smoothing import reactivation_smoothing
 
 VARIANTS = ("peak", "extension", "impulse")
@@ -72,15 +86,50 @@ def _rise_fall_rise(t_off: float, t_on: float) -> PiecewiseConstant:
     return PiecewiseConstant(np.array([0.0, t_off, t_on, 10.0]), np.array([1.0, 0.0, 1.0]))
 
 
-def guess_controls(variant: str) -> list[Control]:
+@dataclass(frozen=True, eq=False)
+class PullGuess(GuessSpec):
+    """The rise-fall-rise guess (quadriceps on, off on ``[t_off, t_on)``, on again) and, when the antagonist is
+    free, the hamstrings pulling the leg down while the quadriceps rest (``n_h = 1`` on ``[t_off, t_on)``): the
+    structure of the free-antagonist optima, which the starts with silent hamstrings did not reach on the complete
+    model (docs/decisions.md#antagonist-pull-guess). One input or a silent antagonist: exactly the rise-fall-rise
+    simulation, so those solves are unchanged."""
+
+    t_off: float
+    t_on: float
+    continues = True
+
+    def __repr__(self) -> str:  # how a multi-start names a failed attempt from it
+        return f"pull guess: n off and n_h on over [{self.t_off:g}, {self.t_on:g}) s (one input: rise-fall-rise)"
+
+    def control(self, problem: OcpProblem) -> Any:
+        """What is simulated: the rise-fall-rise control, on ``n`` only unless the antagonist is free."""
+        rise = _rise_fall_rise(self.t_off, self.t_on)
+        names = problem.model.input_names
+        if len(names) == 1:
+            return rise
+        if not antagonist_free(problem):
+            return {names[0]: rise}
+        pull = PiecewiseConstant(np.array([0.0, self.t_off, self.t_on, 10.0]), np.array([0.0, 1.0, 0.0]))
+        return {"n": rise, "n_h": pull}
+
+    def run(self, problem: OcpProblem) -> GuessRun:
+        return SimulatedGuess(self.control(problem)).run(problem)
+
+    def make(self, trans: Any, run: GuessRun | None) -> Guess:
+        return SimulatedGuess(self.control(trans.problem)).make(trans, run)
+
+
+def guess_controls(variant: str) -> list[Control | GuessSpec]:
     """The neural inputs whose forward simulations seed the multi-start (the thesis' burst first).
 
     One guess is not enough here: the burst's peak (at its very start) is a local optimum of ``peak``, and the
     better optima use the leg's fall to stretch the active muscle (``Fv`` up to 2), which no single burst shows.
+    The third start is a :class:`PullGuess`: the same rise-fall-rise on one input, the hamstrings pulling with a
+    free antagonist.
     """
     burst = Burst(0.0, 0.2)
     if variant == "peak":
-        return [burst, _rise_fall_rise(0.1, 0.4), _rise_fall_rise(0.15, 0.4), _rise_fall_rise(0.05, 0.3)]
+        return [burst, _rise_fall_rise(0.1, 0.4), PullGuess(0.15, 0.4), _rise_fall_rise(0.05, 0.3)]
     if variant == "extension":
         return [burst, Burst(0.0, 0.05), Burst(0.0, 0.12)]
     return [burst, Burst(0.0, 0.15), Burst(0.0, 0.25)]

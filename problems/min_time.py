@@ -10,9 +10,9 @@ import numpy as np
 from dynamics import Burst, KneeParameters, get_model, simulate
 from dynamics.components import Smoothing
 from ocp import FreeTime, Guess, GuessSpec, MinimizeFinalTime, OcpProblem, SimulatedGuess
-from ocp.collocation import input_bounds
 from ocp.guess import GuessRun
 
+from .settings import antagonist_free
 from .smoothing import reactivation_smoothing
 
 MIN_TIME_SMOOTHING = {"complete": Smoothing(force=0.1)}
@@ -85,10 +85,7 @@ def _brakes(problem: OcpProblem) -> bool:
     angle. A silent antagonist (``--bound n_h=0:0``) gets the plain guess: the brake's ``n_h = 1`` would be clipped
     to 0 while its states still came from the braked simulation (measured: complete 642 -> 1038 iterations,
     reduced 171 -> 1622 at 0.05 rad, docs/decisions.md#antagonist-brake-guess)."""
-    if problem.model.input_names != ("n", "n_h") or "phi" not in problem.terminal:
-        return False
-    _, hi = input_bounds(problem)
-    return bool(hi[problem.model.input_index("n_h")] > 0.0)
+    return antagonist_free(problem) and "phi" in problem.terminal
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from ocp import Lagrange, Objective, OcpProblem, WeightedSum
+from ocp.collocation import input_bounds
 from ocp.solution import Solution
 
 Bound = tuple[float | None, float | None]
@@ -126,3 +127,12 @@ def effort_integral(solution: Solution) -> float:
     ``Σ_k Σ_inputs u_k² h_k``."""
     h = solution.t[1:] - solution.t[:-1]
     return float(sum(float((u * u) @ h) for u in solution.inputs.values()))
+
+
+def antagonist_free(problem: OcpProblem) -> bool:
+    """Whether ``problem`` has the hamstrings' input ``n_h`` and lets it act: its upper bound, the model's
+    intersected with the problem's own, above 0 (a silent antagonist is ``--bound n_h=0:0``)."""
+    if problem.model.input_names != ("n", "n_h"):
+        return False
+    _, hi = input_bounds(problem)
+    return bool(hi[problem.model.input_index("n_h")] > 0.0)

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from dynamics import Control, KneeParameters
-from problems.max_force import guess_controls
+from dynamics import Control, KneeParameters, PiecewiseConstant
+from problems.max_force import PullGuess, guess_controls
 from problems.registry import get_problem, guesses
 from problems.settings import ProblemSettings
 
@@ -20,9 +20,28 @@ def test_max_force_guesses_drive_the_quadriceps_of_a_two_input_model(variant):
     problem = entry.build("minimal+hamstrings", KneeParameters(), variant, None, ProblemSettings())
     tries = guesses(entry, variant, 8, 0, problem)
     assert len(tries) == 8
-    controls = [g for g in tries if not isinstance(g, str)]  # "linear" needs no input mapping
+    # "linear" needs no input mapping; the peak's PullGuess maps its own inputs (tested below)
+    controls = [g for g in tries if not isinstance(g, str | PullGuess)]
     assert controls and all(isinstance(g, dict) and set(g) == {"n"} for g in controls)
     assert all(isinstance(g["n"], Control) for g in controls)
+
+
+def test_the_pull_guess_lets_a_free_antagonist_pull_during_the_quadriceps_rest():
+    """With a free antagonist the third peak start adds ``n_h = 1`` while ``n`` rests (docs/decisions.md
+    #antagonist-pull-guess); with one input it is the plain rise-fall-rise control, with a silent antagonist that
+    control on ``n`` only, so those solves are unchanged."""
+    entry = get_problem("max-force")
+    pull = entry.first_guesses("peak")[2]
+    assert isinstance(pull, PullGuess)
+    rise = [0.0, 0.15, 0.4, 10.0]
+    one = pull.control(entry.build("minimal", KneeParameters(), "peak", None, ProblemSettings()))
+    assert isinstance(one, PiecewiseConstant) and list(one.t) == rise and list(one.values) == [1.0, 0.0, 1.0]
+    silent_settings = ProblemSettings(bounds={"n_h": (0.0, 0.0)})
+    silent = pull.control(entry.build("minimal+hamstrings", KneeParameters(), "peak", None, silent_settings))
+    assert set(silent) == {"n"} and list(silent["n"].values) == [1.0, 0.0, 1.0]
+    free = pull.control(entry.build("minimal+hamstrings", KneeParameters(), "peak", None, ProblemSettings()))
+    assert set(free) == {"n", "n_h"}
+    assert list(free["n_h"].t) == rise and list(free["n_h"].values) == [0.0, 1.0, 0.0]
 
 
 def test_one_input_guesses_are_unchanged():
