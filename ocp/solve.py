@@ -46,9 +46,11 @@ def stage_label(role: str, n_intervals: int) -> str:
 
 
 _NUMBER = r"(?:np\.float64\()?(-?[0-9.eE+-]+)\)?"
-_BURST = re.compile(rf"Burst\(t_on={_NUMBER}, t_off={_NUMBER}, level={_NUMBER}\)")
+_KEY = r"(?:'(\w+)': )?"
+"""A control's input name when it is a mapping's value (``{'n': ..., 'n_h': ...}``)."""
+_BURST = re.compile(rf"{_KEY}Burst\(t_on={_NUMBER}, t_off={_NUMBER}, level={_NUMBER}\)")
 _ARRAY = r"array\(\[([^\]]*)\]\)"
-_PIECEWISE = re.compile(rf"PiecewiseConstant\(t={_ARRAY}, values={_ARRAY}\)")
+_PIECEWISE = re.compile(rf"{_KEY}PiecewiseConstant\(t={_ARRAY}, values={_ARRAY}\)")
 
 
 def _g(text: str) -> str:
@@ -56,17 +58,18 @@ def _g(text: str) -> str:
 
 
 def _burst(match: re.Match[str]) -> str:
-    t_on, t_off, level = match.groups()
-    return f"burst n = {_g(level)} on [{_g(t_on)}, {_g(t_off)}] s"
+    name, t_on, t_off, level = match.groups()
+    return f"burst {name or 'n'} = {_g(level)} on [{_g(t_on)}, {_g(t_off)}] s"
 
 
 def _piecewise(match: re.Match[str]) -> str:
-    t = [float(v) for v in match.group(1).replace(",", " ").split()]
-    v = [float(x) for x in match.group(2).replace(",", " ").split()]
+    name = match.group(1) or "n"
+    t = [float(v) for v in match.group(2).replace(",", " ").split()]
+    v = [float(x) for x in match.group(3).replace(",", " ").split()]
     if len(t) != len(v) + 1:
         return " ".join(match.group(0).split())
     parts = [f"{value:.3g} on [{a:g}, {b:g}) s" for a, b, value in zip(t[:-1], t[1:], v, strict=True)]
-    return "n = " + ", ".join(parts)
+    return f"{name} = " + ", ".join(parts)
 
 
 def plain_guess(text: str) -> str:
@@ -74,9 +77,11 @@ def plain_guess(text: str) -> str:
     reports: ``simulation: Burst(t_on=0.0, t_off=0.2, level=1.0)`` reads ``simulation: burst n = 1 on [0, 0.2] s``,
     a ``PiecewiseConstant`` lists its levels and intervals."""
     text = " ".join(str(text).split())
+    text = re.sub(r", '(\w+)': ", r"; '\1': ", text)  # a mapping's inputs read as a list: n = ...; n_h = ...
     text = _BURST.sub(_burst, text)
     text = _PIECEWISE.sub(_piecewise, text)
-    text = re.sub(r"\{'(\w+)': (.*)\}", r"\1: \2", text)
+    text = re.sub(r"\{(.*)\}", r"\1", text)
+    text = re.sub(r"'(\w+)': ", r"\1: ", text)
     return re.sub(r"np\.float64\(([^)]*)\)", r"\1", text)
 
 

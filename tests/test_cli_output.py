@@ -11,6 +11,7 @@ import csv
 import json
 import re
 from collections.abc import Iterator
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -197,7 +198,20 @@ def test_one_start_says_so(capsys):
 def test_plain_guess_formats_the_controls():
     assert plain_guess(f"simulation: {Burst(0.0, 0.15)!r}") == "simulation: burst n = 1 on [0, 0.15] s"
     pc = PiecewiseConstant(np.array([0.0, 0.1, 0.4, 10.0]), np.array([1.0, 0.0, 1.0]))
-    assert plain_guess(repr({"n": pc})) == "n: n = 1 on [0, 0.1) s, 0 on [0.1, 0.4) s, 1 on [0.4, 10) s"
+    assert plain_guess(repr({"n": pc})) == "n = 1 on [0, 0.1) s, 0 on [0.1, 0.4) s, 1 on [0.4, 10) s"
+    pull = PiecewiseConstant(np.array([0.0, 0.1, 0.4, 10.0]), np.array([0.0, 1.0, 0.0]))
+    assert plain_guess(f"simulation: { ({'n': pc, 'n_h': pull})!r}") == (
+        "simulation: n = 1 on [0, 0.1) s, 0 on [0.1, 0.4) s, 1 on [0.4, 10) s; "
+        "n_h = 0 on [0, 0.1) s, 1 on [0.1, 0.4) s, 0 on [0.4, 10) s"
+    )
+
+
+def test_switches_inside_one_run_of_graded_intervals_each_get_their_own_span():
+    # a free antagonist's max-force optimum grades its input over many intervals in a row; each crossing of the
+    # switch level got the whole run as its span ("off between 0.000 and 0.295 s, then on between 0.000 and ...")
+    sol = SimpleNamespace(t=np.arange(9) * 0.1, inputs={"n": np.array([1.0, 0.8, 0.3, 0.2, 0.7, 0.9, 0.1, 0.0])})
+    expected = [(0.1, 0.3, False), (0.2, 0.5, True), (0.4, 0.7, False)]  # each bounded by its neighbours' crossings
+    assert switch_times(sol, "n") == [(pytest.approx(a), pytest.approx(b), up) for a, b, up in expected]
 
 
 def test_replay_warning_threshold():

@@ -64,15 +64,18 @@ def switch_times(solution: Solution, name: str) -> list[tuple[float, float, bool
         return lo + margin < u[k] < hi - margin
 
     on = u >= SWITCH_LEVEL
+    crossings = [k for k in range(len(u) - 1) if on[k] != on[k + 1]]
     out = []
-    for k in range(len(u) - 1):
-        if on[k] == on[k + 1]:
-            continue
+    for i, k in enumerate(crossings):
+        # the span stops at the neighbouring crossings: a run of graded intervals holding several switches
+        # gives each its own part of the run, not the whole run
+        first = crossings[i - 1] + 1 if i > 0 else 0
+        last = crossings[i + 1] if i + 1 < len(crossings) else len(u)
         b = k + 1
-        while b - 1 >= 0 and between(b - 1):
+        while b - 1 >= first and between(b - 1):
             b -= 1
         e = k + 1
-        while e < len(u) and between(e):
+        while e < last and between(e):
             e += 1
         out.append((float(t[b]), float(t[e]), bool(on[k + 1])))
     return out
