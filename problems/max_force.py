@@ -3,18 +3,30 @@ hyperextending (the thesis' second open question, Chapter VIII)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from dynamics import Burst, Control, KneeParameters, PiecewiseConstant, get_model
-from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MaximizeIntegral, OcpProblem
+from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MaximizeIntegral, MinimizeFinalTime, OcpProblem
 from ocp.multistart import MultiStartResult, solve_multistart
+from ocp.refine import Accuracy
+from ocp.rest import WithoutRest, initial_rest
+from ocp.solution import Solution
+from ocp.solve import solve
 
 VARIANTS = ("peak", "extension", "impulse")
 
 TIE_WEIGHT = 1.0
 """[N/s] The peak is ``Ft(t_f)`` at a free ``t_f``; because the hanging rest is an equilibrium, waiting does not
-change the reachable peak, so ``t_f`` is not unique. We maximise ``Ft(t_f) − 1 N/s · t_f``: among equal peaks the
-earliest wins, and the tie-break costs at most 1 N at ``t_f = 1 s``."""
+change the reachable peak, so ``t_f`` is not unique. The first solve maximises ``Ft(t_f) − 1 N/s · t_f``; that
+tie-break is too weak to remove a wait the mesh exploits (measured: no weight up to 1000 N/s does from every
+start), so the timing is made unique by :func:`earliest_peak`."""
+
+EARLIEST_SHARE = 1e-3
+"""The peak's timing: :func:`earliest_peak` finds the earliest ``t_f`` at which ``Ft`` reaches ``1 − 1e-3`` of the
+largest ``Ft(t_f)`` the multi-start found (the reported peak is 0.1 % below that maximum; a smaller share makes
+the second solve infeasible where the maximum itself carries a mesh error, docs/decisions.md#max-force-timing)."""
 
 
 def max_tendon_force(
@@ -81,7 +93,60 @@ def guess_controls(variant: str) -> list[Control]:
     return [burst, Burst(0.0, 0.15), Burst(0.0, 0.25)]
 
 
+def earliest_problem(problem: OcpProblem, peak: float, share: float = EARLIEST_SHARE) -> OcpProblem:
+    """``problem``'s timing problem: minimise ``t_f`` subject to ``Ft(t_f) = (1 − share)·peak``, everything else
+    (bounds, smoothing, horizon) as ``problem``. From rest, the earliest time a force is reached is unique: no wait
+    at rest can shorten it."""
+    target = (1.0 - share) * peak
+    return replace(
+        problem,
+        objective=MinimizeFinalTime(),
+        terminal={**problem.terminal, "Ft": target},
+        description=f"the earliest t_f at which Ft reaches {target:.6g} N ({1 - share:g} of the maximum {peak:.6g} N)",
+    )
+
+
+def times_peak(problem: OcpProblem) -> bool:
+    """Whether ``problem`` is a peak that :func:`earliest_peak` times: ``Ft(t_f)`` maximised at a free ``t_f``
+    with the tie-break toward early ``t_f`` (not the impulse, and not an objective with an effort term)."""
+    obj = problem.objective
+    return problem.free_time and isinstance(obj, MaximizeFinalOutput) and obj.name == "Ft" and obj.time_weight > 0
+
+
+def earliest_peak(
+    problem: OcpProblem, solution: Solution, options: CollocationOptions | None = None
+) -> tuple[OcpProblem, Solution]:
+    """The timing of a peak made unique: from ``solution`` (an optimum of ``problem``) with its initial rest cut
+    off (:class:`ocp.rest.WithoutRest`, the motion starting at ``t = 0``), solve :func:`earliest_problem` at its
+    ``Ft(t_f)``. Returns the timing problem (before the hyperextension guard's back-off, for refinement) and its
+    solution; ``problem`` and ``solution`` unchanged for a problem :func:`times_peak` does not apply to."""
+    if not times_peak(problem):
+        return problem, solution
+    peak = float(solution.output("Ft", np.array([solution.t_final]))[0])
+    timing = earliest_problem(problem, peak)
+    rest = initial_rest(solution, Accuracy().tolerances(problem.model))
+    rest = 0.0 if rest >= solution.t_final else rest
+    timed = solve(timing, options, WithoutRest(solution, rest))
+    note = (
+        f"timing: the earliest t_f at which Ft reaches {1 - EARLIEST_SHARE:g} of the maximum {peak:.1f} N found at "
+        f"t_f = {solution.t_final:.4f} s (after {rest:.4f} s at rest); waiting at rest is free, so the maximum's own "
+        "t_f is not unique"
+    )
+    return timing, replace(
+        timed,
+        iterations=solution.iterations + timed.iterations,
+        wall_time_s=solution.wall_time_s + timed.wall_time_s,
+        build_time_s=solution.build_time_s + timed.build_time_s,
+        guard_time_s=solution.guard_time_s + timed.guard_time_s,
+        stages=tuple(replace(st, kept=False) for st in solution.stages) + timed.stages,
+        notes=(*solution.notes, *timed.notes, note),
+    )
+
+
 def solve_max_force(problem: OcpProblem, options: CollocationOptions | None = None) -> MultiStartResult:
-    """Solve a :func:`max_tendon_force` problem from every guess of :func:`guess_controls`; keep the best."""
+    """Solve a :func:`max_tendon_force` problem from every guess of :func:`guess_controls`, keep the best, and (for
+    the peak) time it with :func:`earliest_peak`; ``best`` is the timed solution, ``attempts`` the starts'."""
     variant = problem.name.removeprefix("max-force-")
-    return solve_multistart(problem, options, list(guess_controls(variant)))
+    result = solve_multistart(problem, options, list(guess_controls(variant)))
+    _, best = earliest_peak(problem, result.best, options)
+    return MultiStartResult(best, result.attempts)

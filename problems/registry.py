@@ -15,9 +15,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from dynamics import Burst, Control, KneeParameters, PiecewiseConstant
-from ocp import OcpProblem
+from ocp import CollocationOptions, OcpProblem, Solution
 
-from .max_force import VARIANTS, guess_controls, max_tendon_force
+from .max_force import VARIANTS, earliest_peak, guess_controls, max_tendon_force
 from .min_time import BrakeGuess, min_time_extension
 from .settings import ProblemSettings
 
@@ -67,7 +67,9 @@ class ProblemEntry:
     :class:`ProblemFactory`); ``grading(variant)`` is the
     first/last interval length ratio of its mesh; ``first_guesses(variant)`` the guesses a default solve tries;
     ``always_multistart`` says that even one start is reported as a multi-start (max-force always was);
-    ``headline`` what the studies' answer lines report.
+    ``headline`` what the studies' answer lines report; ``settle(problem, best, options)``, if set, what a solve
+    does with the best start's optimum before refining it: it returns the problem to refine and its solution (the
+    max-force peak's timing, :func:`~problems.max_force.earliest_peak`).
     """
 
     name: str
@@ -78,6 +80,7 @@ class ProblemEntry:
     first_guesses: Callable[[str], list[Any]]
     always_multistart: bool
     headline: Headline
+    settle: Callable[[OcpProblem, Solution, CollocationOptions | None], tuple[OcpProblem, Solution]] | None = None
 
     def default_starts(self, variant: str) -> int:
         """The number of starts of a default solve: every one of :attr:`first_guesses`."""
@@ -129,6 +132,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             first_guesses=lambda variant: list(guess_controls(variant)),
             always_multistart=True,
             headline=Headline("peak_tendon_force", "N", "the peak tendon force", maximize=True),
+            settle=earliest_peak,
         ),
     }
 )

@@ -149,8 +149,9 @@ def register(subparsers: Any) -> None:
 
 
 def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, variant: str) -> int:
-    """Solve ``problem`` from ``--starts`` guesses of the registry (default: the problem's own), refine it with
-    ``--refine``, shoot a bang-bang optimum's exact switch times, and report it."""
+    """Solve ``problem`` from ``--starts`` guesses of the registry (default: the problem's own), settle the best
+    (the entry's ``settle``: max-force peak's timing), refine it with ``--refine``, shoot a bang-bang optimum's exact
+    switch times, and report it."""
     check_starts(args)
     check_outputs({"--save": args.save, "--json": args.json, "--sto": args.sto}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
@@ -167,6 +168,8 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
                 multistart = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
                 solution = multistart.best
                 extra = {"multistart": report_multistart(multistart), **extra}
+            if entry.settle is not None:
+                problem, solution = entry.settle(problem, solution, options)
             if args.refine:
                 refinement = refine(solution, Accuracy(args.accuracy, args.state_accuracy), problem=problem)
                 solution = refinement.solution

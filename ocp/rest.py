@@ -1,0 +1,85 @@
+"""An optimum's initial rest, and a warm start with it cut off.
+
+From the hanging rest, waiting does not change what the leg can do next: the rest is an equilibrium of every
+model under a silent input. A free-final-time optimum may therefore begin with a stretch at rest of any length,
+and the transcription, whose mesh is a fixed set of fractions of ``T``, uses that stretch to move the motion's
+transients to where its intervals suit them (docs/decisions.md#max-force-timing). :func:`initial_rest` measures
+the stretch; :class:`WithoutRest` starts a solve from the optimum with it cut off, so that the motion begins at
+``t = 0`` and an adapted mesh follows it from there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dynamics import Inputs, PiecewiseConstant, SimulationFailed, simulate
+
+from .collocation import Transcription
+from .guess import Guess, GuessRun, GuessSpec, _clip_time
+from .problem import OcpProblem
+from .solution import Solution
+
+
+def initial_rest(solution: Solution, tolerances: np.ndarray) -> float:
+    """How long [s] ``solution`` stays at its initial state: the last mesh node before the first collocation point
+    at which any state differs from ``x0`` by more than its tolerance (``tolerances`` in the model's state order and
+    units, e.g. :meth:`ocp.refine.Accuracy.tolerances`); ``T`` if it never leaves."""
+    x0 = solution.problem.initial_state()[:, None]
+    away = np.any(np.abs(solution.x_points - x0) > np.asarray(tolerances, dtype=float)[:, None], axis=0)
+    if not away.any():
+        return float(solution.t_final)
+    first = solution.t_points[int(np.argmax(away))]
+    nodes = solution.t[solution.t < first]
+    return float(nodes[-1]) if nodes.size else 0.0
+
+
+def _node_at(solution: Solution, time: float) -> int:
+    """The index of the mesh node at ``time`` (a node time of ``solution``)."""
+    k = int(np.argmin(np.abs(solution.t - time)))
+    if not np.isclose(solution.t[k], time, rtol=0.0, atol=1e-12 * max(1.0, solution.t_final)):
+        raise ValueError(f"{time!r} s is not a mesh node of the solution")
+    return k
+
+
+@dataclass(frozen=True, eq=False)
+class WithoutRest(GuessSpec):
+    """``solution`` with its first ``rest`` seconds (a mesh node, at rest: :func:`initial_rest`) cut off: the same
+    motion from ``t = 0``, ``T`` shortened by ``rest``; an adapted mesh follows its inputs simulated from ``x0`` on
+    the problem's smoothed model."""
+
+    solution: Solution
+    rest: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.rest < self.solution.t_final:
+            raise ValueError(f"rest must lie in [0, T = {self.solution.t_final:g}) s, got {self.rest!r}")
+        _node_at(self.solution, self.rest)
+
+    def inputs(self) -> Inputs:
+        """The solution's piecewise-constant inputs from the end of its rest on, moved to start at ``t = 0``."""
+        sol = self.solution
+        k = _node_at(sol, self.rest)
+        t = sol.t[k:] - sol.t[k]
+        return Inputs(sol.model.input_names, {n: PiecewiseConstant(t, v[k:]) for n, v in sol.inputs.items()})
+
+    def run(self, problem: OcpProblem) -> GuessRun | None:
+        control, T = self.inputs(), self.solution.t_final - self.rest
+        try:
+            traj = simulate(
+                problem.model, problem.params, control, T, problem.initial_state(), smoothing=problem.smoothing
+            )
+        except SimulationFailed:
+            return None
+        return GuessRun(traj, control, T, f"warm start without its first {self.rest:.4g} s at rest")
+
+    def make(self, trans: Transcription, run: GuessRun | None) -> Guess:
+        previous = self.solution
+        moved = previous.t_final - self.rest
+        T = _clip_time(trans.problem, moved)
+        times = trans.point_times(T) * (moved / T) + self.rest
+        X = previous.evaluate(times)
+        mesh = times[:: trans.scheme.m]
+        U = previous.control(0.5 * (mesh[:-1] + mesh[1:]))
+        return Guess(X, U, T, f"warm start without its first {self.rest:.4g} s at rest (N={previous.n_intervals})")
