@@ -16,23 +16,28 @@ import numpy as np
 
 from dynamics import Inputs, PiecewiseConstant, SimulationFailed, simulate
 
-from .collocation import Transcription
+from .collocation import Transcription, input_bounds
 from .guess import Guess, GuessRun, GuessSpec, _clip_time
 from .problem import OcpProblem
 from .solution import Solution
 
+INPUT_TOLERANCE = 1e-3
+"""An input within this of its lower bound counts as off (as :data:`ocp.switching.BOUND_TOLERANCE`)."""
 
-def initial_rest(solution: Solution, tolerances: np.ndarray) -> float:
-    """How long [s] ``solution`` stays at its initial state: the last mesh node before the first collocation point
-    at which any state differs from ``x0`` by more than its tolerance (``tolerances`` in the model's state order and
-    units, e.g. :meth:`ocp.refine.Accuracy.tolerances`); ``T`` if it never leaves."""
+
+def initial_rest(solution: Solution, tolerances: np.ndarray, input_tolerance: float = INPUT_TOLERANCE) -> float:
+    """How long [s] ``solution`` waits at rest: the last mesh node before the first interval with an input above its
+    lower bound (by more than ``input_tolerance``) at which every state is within its tolerance of ``x0``
+    (``tolerances`` in the model's state order and units, e.g. :meth:`ocp.refine.Accuracy.tolerances`); 0 when it
+    starts at once. The states are compared at the node only: a model whose muscle mass rings briefly from ``x0``
+    (the simplified complete model, ``lm_dot`` a few tolerances for 20 ms) still waits at rest."""
+    lower = input_bounds(solution.problem)[0][:, None]
+    off = np.all(solution.u <= lower + input_tolerance, axis=0)
+    leading = solution.n_intervals if off.all() else int(np.argmin(off))
     x0 = solution.problem.initial_state()[:, None]
-    away = np.any(np.abs(solution.x_points - x0) > np.asarray(tolerances, dtype=float)[:, None], axis=0)
-    if not away.any():
-        return float(solution.t_final)
-    first = solution.t_points[int(np.argmax(away))]
-    nodes = solution.t[solution.t < first]
-    return float(nodes[-1]) if nodes.size else 0.0
+    nodes = solution.x_points[:, :: solution.m][:, : leading + 1]
+    near = np.all(np.abs(nodes - x0) <= np.asarray(tolerances, dtype=float)[:, None], axis=0)
+    return float(solution.t[int(np.flatnonzero(near)[-1])])
 
 
 def _node_at(solution: Solution, time: float) -> int:

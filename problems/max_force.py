@@ -107,10 +107,17 @@ def earliest_problem(problem: OcpProblem, peak: float, share: float = EARLIEST_S
 
 
 def times_peak(problem: OcpProblem) -> bool:
-    """Whether ``problem`` is a peak that :func:`earliest_peak` times: ``Ft(t_f)`` maximised at a free ``t_f``
-    with the tie-break toward early ``t_f`` (not the impulse, and not an objective with an effort term)."""
+    """Whether :func:`earliest_peak` times ``problem``: the ``peak`` variant, ``Ft(t_f)`` maximised at a free
+    ``t_f`` with the tie-break toward early ``t_f`` (not with an effort term). The ``extension`` variant's optimum is
+    the burst's initial peak, at ``t_f`` ≈ 3 ms from every start (no room for a wait), so it keeps its first solve."""
     obj = problem.objective
-    return problem.free_time and isinstance(obj, MaximizeFinalOutput) and obj.name == "Ft" and obj.time_weight > 0
+    return (
+        problem.name == "max-force-peak"
+        and problem.free_time
+        and isinstance(obj, MaximizeFinalOutput)
+        and obj.name == "Ft"
+        and obj.time_weight > 0
+    )
 
 
 def earliest_peak(

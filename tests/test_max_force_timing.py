@@ -1,0 +1,130 @@
+"""The max-force peak's timing made unique (issue 13, item 4): an optimum's initial rest (:mod:`ocp.rest`), the timing
+problem and the earliest peak (:func:`problems.max_force.earliest_peak`); numbers from
+docs/decisions.md#max-force-timing."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ocp import CollocationOptions, IpoptSettings, MinimizeFinalTime, solve
+from ocp.refine import Accuracy
+from ocp.rest import WithoutRest, initial_rest
+from problems.max_force import (
+    EARLIEST_SHARE,
+    earliest_peak,
+    earliest_problem,
+    guess_controls,
+    max_tendon_force,
+    solve_max_force,
+    times_peak,
+)
+from problems.min_time import min_time_extension
+from problems.registry import PROBLEMS
+
+QUIET = CollocationOptions(ipopt=IpoptSettings(print_level=0))
+
+
+def _waiting(rest_nodes: int, drift: float = 0.0) -> SimpleNamespace:
+    """A stand-in solution of the minimal model (states phi, phi_dot, a) on 10 intervals of LGR-3 (3 points each):
+    ``n = 0`` and at the hanging rest (``phi_dot`` off by ``drift``) through node ``rest_nodes``, then ``n = 1``."""
+    problem = max_tendon_force("minimal")
+    x0 = problem.initial_state()
+    t = np.linspace(0.0, 1.0, 11)
+    t_points = np.concatenate([np.linspace(a, b, 3, endpoint=False) for a, b in zip(t[:-1], t[1:], strict=True)])
+    t_points = np.append(t_points, 1.0)
+    x = np.repeat(x0[:, None], t_points.size, axis=1)
+    x[1, 1 : 3 * rest_nodes] = drift
+    moving = t_points > t[rest_nodes]
+    x[2, moving] = t_points[moving] - t[rest_nodes]
+    u = (np.arange(10) >= rest_nodes).astype(float)[None, :]
+    return SimpleNamespace(problem=problem, x_points=x, t_points=t_points, t=t, t_final=1.0, u=u, m=3, n_intervals=10)
+
+
+def test_initial_rest_is_the_last_node_at_rest_before_the_input_comes_on() -> None:
+    tol = Accuracy().tolerances(max_tendon_force("minimal").model)  # phi_dot: 0.01 rad/s
+    assert initial_rest(_waiting(3), tol) == pytest.approx(0.3)
+    assert initial_rest(_waiting(3, drift=0.05), tol) == pytest.approx(0.3)  # moving between nodes: still a wait
+    assert initial_rest(_waiting(0), tol) == 0.0
+    assert initial_rest(_waiting(10), tol) == 1.0  # never on: the whole horizon
+    off_rest = _waiting(3)
+    off_rest.x_points[1, 3 * 1 :] = 0.05  # phi_dot off rest from node 1 on
+    assert initial_rest(off_rest, tol) == 0.0
+
+
+@pytest.fixture(scope="module")
+def min_time_minimal():
+    return solve(min_time_extension("minimal"), _nodes(20))
+
+
+def _nodes(n: int) -> CollocationOptions:
+    return CollocationOptions(n_intervals=n, ipopt=IpoptSettings(print_level=0))
+
+
+def test_a_min_time_optimum_leaves_rest_at_once(min_time_minimal) -> None:
+    sol = min_time_minimal
+    assert initial_rest(sol, Accuracy().tolerances(sol.model)) == 0.0
+
+
+def test_without_rest_moves_the_motion_to_the_start(min_time_minimal) -> None:
+    sol = min_time_minimal
+    cut = float(sol.t[3])
+    start = WithoutRest(sol, cut)
+    inputs = start.inputs()
+    assert inputs(0.0)[0] == sol.control(cut)[0]
+    run = start.run(sol.problem)
+    assert run is not None and run.T == pytest.approx(sol.t_final - cut, rel=1e-12)
+    with pytest.raises(ValueError, match="not a mesh node"):
+        WithoutRest(sol, 0.5 * (sol.t[3] + sol.t[4]))
+    with pytest.raises(ValueError, match="rest must lie in"):
+        WithoutRest(sol, sol.t_final)
+
+
+def test_the_timing_problem_is_the_earliest_time_of_the_peak() -> None:
+    peak = max_tendon_force("minimal")
+    timing = earliest_problem(peak, 5000.0)
+    assert isinstance(timing.objective, MinimizeFinalTime)
+    assert timing.terminal == {"Ft": pytest.approx((1 - EARLIEST_SHARE) * 5000.0)}
+    assert timing.bounds == peak.bounds and timing.final_time == peak.final_time and timing.name == peak.name
+    assert times_peak(peak)
+    assert not times_peak(max_tendon_force("minimal", variant="extension"))
+    assert not times_peak(max_tendon_force("minimal", variant="impulse"))
+    assert not times_peak(min_time_extension("minimal"))
+
+
+def test_only_max_force_settles() -> None:
+    assert PROBLEMS["min-time"].settle is None  # min-time is solved exactly as before (bit-identical)
+    assert PROBLEMS["max-force"].settle is earliest_peak
+
+
+@pytest.mark.slow
+def test_minimal_peak_timing_is_unique_and_certifies() -> None:
+    # docs/decisions.md#max-force-timing: the two countermovement starts end at t_f = 0.5751 and 0.5147 s (waits of
+    # 0.097 and 0.036 s at rest); their timed solutions at 0.47063 and 0.47029 s, Ft 5476.3 and 5476.4 N
+    problem = max_tendon_force("minimal")
+    timed = []
+    for guess in guess_controls("peak")[1::2]:
+        first = solve(problem, QUIET, guess)
+        assert initial_rest(first, Accuracy().tolerances(problem.model)) > 0.03  # the mesh's wait
+        timing, sol = earliest_peak(problem, first, QUIET)
+        assert initial_rest(sol, Accuracy().tolerances(problem.model)) == 0.0
+        timed.append(sol)
+    t = [s.t_final for s in timed]
+    assert t[0] == pytest.approx(0.4705, abs=1e-3) and abs(t[0] - t[1]) < 1e-3
+    for sol in timed:
+        ft = float(sol.output("Ft", np.array([sol.t_final]))[0])
+        assert ft >= 0.99 * 5481.9  # within 1 % of the untimed maximum (docs/decisions.md#max-force-mesh)
+
+
+@pytest.mark.slow
+def test_solve_max_force_reports_the_timed_peak() -> None:
+    # measured: the multi-start's best 5481.9 N at 0.5147 s (0.036 s at rest); timed 5476.4 N at 0.4703 s
+    result = solve_max_force(max_tendon_force("minimal"), QUIET)
+    best = result.best
+    assert isinstance(best.problem.objective, MinimizeFinalTime)
+    assert best.t_final == pytest.approx(0.4703, abs=1e-3)
+    assert best.peak("Ft")[0] == pytest.approx(5476.4, abs=1.0)
+    assert any(note.startswith("timing: the earliest t_f") for note in best.notes)
+    assert len(result.attempts) == 4
