@@ -93,6 +93,11 @@ def guess_controls(variant: str) -> list[Control]:
     return [burst, Burst(0.0, 0.15), Burst(0.0, 0.25)]
 
 
+TIMING_NOTE = "timing: "
+"""The start of the note :func:`earliest_peak` adds to the timed solution's notes (the CLI prints it as a note, not
+a warning)."""
+
+
 def earliest_problem(problem: OcpProblem, peak: float, share: float = EARLIEST_SHARE) -> OcpProblem:
     """``problem``'s timing problem: minimise ``t_f`` subject to ``Ft(t_f) = (1 − share)·peak``, everything else
     (bounds, smoothing, horizon) as ``problem``. From rest, the earliest time a force is reached is unique: no wait
@@ -134,8 +139,8 @@ def earliest_peak(
     rest = initial_rest(solution, Accuracy().tolerances(problem.model))
     rest = 0.0 if rest >= solution.t_final else rest
     timed = solve(timing, options, WithoutRest(solution, rest))
-    note = (
-        f"timing: the earliest t_f at which Ft reaches {1 - EARLIEST_SHARE:g} of the maximum {peak:.1f} N found at "
+    note = TIMING_NOTE + (
+        f"the earliest t_f at which Ft reaches {1 - EARLIEST_SHARE:g} of the maximum {peak:.1f} N found at "
         f"t_f = {solution.t_final:.4f} s (after {rest:.4f} s at rest); waiting at rest is free, so the maximum's own "
         "t_f is not unique"
     )

@@ -15,6 +15,7 @@ from ocp.switching import ExactSwitching
 
 from ..export import export_solution
 from ..files import write_json
+from ..max_force import TIMING_NOTE
 from ..plots.solutions import plot_solution
 from ..summary import solution_summary
 from .answer import (
@@ -149,6 +150,7 @@ def _body(
     if eccentric and solution.problem.name.startswith("max-force"):
         lines.append(f"  note: {eccentric}")
     lines += [f"  note: {note}" for note in (idle_note(solution), graded_note(solution)) if note]
+    lines += [f"  note: {note}" for note in solution.notes if note.startswith(TIMING_NOTE)]
     return lines
 
 
@@ -156,7 +158,8 @@ def _warnings(solution: Solution, summary: dict[str, Any]) -> list[str]:
     """What went wrong without failing the solve: the guard's notes, a replay far from the optimiser."""
     far = replay_warning(summary["replay"])
     dip = dip_warning(summary["min_angle"])
-    return [*solution.notes, *(w for w in (dip, far) if w)]
+    notes = [note for note in solution.notes if not note.startswith(TIMING_NOTE)]
+    return [*notes, *(w for w in (dip, far) if w)]
 
 
 def _side(value: float | None, none: str) -> str:
