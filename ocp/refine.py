@@ -239,9 +239,18 @@ def sharpened(problem: OcpProblem, factor: float) -> OcpProblem:
     return replace(problem, smoothing=replace(sm, **narrow))
 
 
+FALLBACK_HESSIAN = "exact"
+"""The Hessian of a refinement re-solve's second try, when the first, with L-BFGS, spends :data:`REFINE_MAX_ITER`:
+near the previous mesh's optimum the exact Hessian converges where L-BFGS's dual infeasibility wobbles at 1e-3 to
+1e-2 (measured on the complete model's timed max-force peak, 126 and 143 intervals: 215 and 353 iterations against
+500 without convergence; docs/decisions.md#max-force-timing). A re-solve that converges with L-BFGS is unchanged."""
+
+
 def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProblem) -> Solution:
     """``problem`` solved on ``layout``, warm-started from ``solution`` (primal, :data:`ocp.solve.WARM_IPOPT`), then
-    guarded against hyperextension like every solve (the back-off measured anew on the new mesh)."""
+    guarded against hyperextension like every solve (the back-off measured anew on the new mesh). An L-BFGS re-solve
+    that spends its iterations is tried once more with :data:`FALLBACK_HESSIAN` (both tries' iterations and
+    seconds counted)."""
     options = solution.options
     ipopt = options.ipopt
     warm_options = replace(
@@ -250,7 +259,23 @@ def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProble
         continuation=False,
         ipopt=replace(ipopt, max_iter=min(ipopt.max_iter, REFINE_MAX_ITER), extra=WARM_IPOPT + ipopt.extra),
     )
-    resolved = solve_on_mesh(problem, warm_options, WarmStart(solution), layout, role="refine")
+    try:
+        resolved = solve_on_mesh(problem, warm_options, WarmStart(solution), layout, role="refine")
+    except SolveFailed as exc:
+        if exc.status != "Maximum_Iterations_Exceeded" or ipopt.hessian != "limited-memory":
+            raise
+        exact = replace(warm_options, ipopt=replace(warm_options.ipopt, hessian=FALLBACK_HESSIAN))
+        resolved = solve_on_mesh(problem, exact, WarmStart(solution), layout, role="refine")
+        resolved = replace(
+            resolved,
+            iterations=exc.iterations + resolved.iterations,
+            wall_time_s=exc.wall_time_s + resolved.wall_time_s,
+            notes=(
+                *resolved.notes,
+                f"a refinement re-solve on {layout.n_intervals} intervals spent {exc.iterations} L-BFGS iterations; "
+                f"re-solved with the {FALLBACK_HESSIAN} Hessian",
+            ),
+        )
     resolved = replace(resolved, options=replace(options, n_intervals=layout.n_intervals))
     if options.guard_hyperextension:
         resolved = guard_hyperextension(resolved, warm_resolve)

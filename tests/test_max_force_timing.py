@@ -128,3 +128,42 @@ def test_solve_max_force_reports_the_timed_peak() -> None:
     assert best.peak("Ft")[0] == pytest.approx(5476.4, abs=1.0)
     assert any(note.startswith("timing: the earliest t_f") for note in best.notes)
     assert len(result.attempts) == 4
+
+
+def test_a_refinement_resolve_that_spends_its_iterations_is_tried_with_the_exact_hessian(
+    min_time_minimal, monkeypatch
+) -> None:
+    import ocp.refine as refine_module
+    from ocp.solution import SolveFailed
+
+    sol = min_time_minimal
+    calls: list[str] = []
+    real = refine_module.solve_on_mesh
+
+    def solve_on_mesh(problem, options, guess, layout, **kw):
+        calls.append(options.ipopt.hessian)
+        if options.ipopt.hessian == "limited-memory":
+            raise SolveFailed("spent", "Maximum_Iterations_Exceeded", 500, {}, 1.5)
+        return real(problem, options, guess, layout, **kw)
+
+    monkeypatch.setattr(refine_module, "solve_on_mesh", solve_on_mesh)
+    layout = refine_module.split_layout(sol.mesh, np.full(sol.n_intervals, 2))
+    resolved = refine_module.resolve_on_layout(sol, layout, sol.problem)
+    assert calls == ["limited-memory", refine_module.FALLBACK_HESSIAN]
+    assert resolved.n_intervals == 40 and resolved.options.ipopt.hessian == "limited-memory"
+    assert resolved.iterations >= 500 and resolved.wall_time_s >= 1.5  # both tries counted
+    assert any("re-solved with the exact Hessian" in note for note in resolved.notes)
+    assert resolved.t_final == pytest.approx(sol.t_final, rel=1e-3)
+
+
+def test_a_refinement_resolve_that_fails_otherwise_is_not_retried(min_time_minimal, monkeypatch) -> None:
+    import ocp.refine as refine_module
+    from ocp.solution import SolveFailed
+
+    def solve_on_mesh(problem, options, guess, layout, **kw):
+        raise SolveFailed("infeasible", "Infeasible_Problem_Detected", 12, {}, 0.1)
+
+    monkeypatch.setattr(refine_module, "solve_on_mesh", solve_on_mesh)
+    sol = min_time_minimal
+    with pytest.raises(SolveFailed, match="infeasible"):
+        refine_module.resolve_on_layout(sol, sol.mesh, sol.problem)
