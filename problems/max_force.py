@@ -1,5 +1,11 @@
 """Maximum tendon force: the largest tendon force a neural input can produce from rest hanging, never
-hyperextending (the thesis' second open question, Chapter VIII)."""
+hyperextending (the thesis' second open question, Chapter VIII).
+
+The peak's timing is made unique in two solves: the multi-start maximises ``Ft(t_f)`` at a free ``t_f``; since
+the hanging rest is an equilibrium, that maximum can be reached after any wait at rest, and the mesh uses the wait
+to move the motion's transients where its intervals suit them. :func:`earliest_peak` then cuts the optimum's wait
+off and solves for the earliest ``t_f`` at which ``Ft`` reaches ``1 − EARLIEST_SHARE`` of that maximum, a minimum
+time no wait can shorten (docs/decisions.md#max-force-timing)."""
 
 from __future__ import annotations
 
@@ -38,7 +44,8 @@ def max_tendon_force(
     """The maximum-tendon-force problem; ``variant`` says what is maximised:
 
     * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.001, t_final or 1] s`` (minus the tie-break above),
-      subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak.
+      subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak. Its timing is then made
+      unique by :func:`earliest_peak` (what ``kneeocp solve``, the studies and :func:`solve_max_force` report).
     * ``extension``: the same with ``φ̇ ≤ 0`` throughout — the leg only ever extends (the literal reading of
       "the most force in the tendon during extension").
     * ``impulse``: ``∫₀ᵀ Ft dt`` over the fixed horizon ``T = t_final`` (default 0.3 s).
