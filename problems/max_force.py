@@ -45,7 +45,8 @@ def max_tendon_force(
 
     * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.001, t_final or 1] s`` (minus the tie-break above),
       subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak. Its timing is then made
-      unique by :func:`earliest_peak` (what ``kneeocp solve``, the studies and :func:`solve_max_force` report).
+      unique by :func:`earliest_peak` (what ``kneeocp solve`` and :func:`solve_max_force` report; the studies do
+      not yet: their ``objective`` column is this maximum's, in N).
     * ``extension``: the same with ``φ̇ ≤ 0`` throughout — the leg only ever extends (the literal reading of
       "the most force in the tendon during extension").
     * ``impulse``: ``∫₀ᵀ Ft dt`` over the fixed horizon ``T = t_final`` (default 0.3 s).

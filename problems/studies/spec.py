@@ -73,14 +73,10 @@ def solve_spec(
     """Solve one problem from the spec's guesses and, if given, the warm start ``warm`` (tried first).
 
     The cold guesses are tried even with a warm start, since a neighbour's optimum can lead IPOPT into a worse
-    local optimum (see docs/decisions.md#sweep-cold-guesses). The best is then settled as ``kneeocp solve`` settles
-    it (the registry entry's ``settle``: the max-force peak's timing). Returns the best solution and a multi-start
-    record; raises :class:`~ocp.SolveFailed` if no start converges.
+    local optimum (see docs/decisions.md#sweep-cold-guesses). Returns the best solution and a multi-start record; raises
+    :class:`~ocp.SolveFailed` if no start converges.
     """
     problem = spec.build(model, params)
     starts = ([warm] if warm is not None else []) + spec.guesses(problem)
     result = solve_multistart(problem, spec.options(), starts)
-    best = result.best
-    if spec.entry.settle is not None:
-        _, best = spec.entry.settle(problem, best, spec.options())
-    return best, result.summary()
+    return result.best, result.summary()
