@@ -18,7 +18,7 @@ from ocp import CollocationOptions, FreeTime, MaximizeFinalOutput, MaximizeInteg
 from ocp.multistart import MultiStartResult, solve_multistart
 from ocp.refine import Accuracy
 from ocp.rest import WithoutRest, initial_rest
-from ocp.solution import Solution
+from ocp.solution import Solution, SolveFailed
 from ocp.solve import solve
 
 VARIANTS = ("peak", "extension", "impulse")
@@ -26,13 +26,14 @@ VARIANTS = ("peak", "extension", "impulse")
 TIE_WEIGHT = 1.0
 """[N/s] The peak is ``Ft(t_f)`` at a free ``t_f``; because the hanging rest is an equilibrium, waiting does not
 change the reachable peak, so ``t_f`` is not unique. The first solve maximises ``Ft(t_f) − 1 N/s · t_f``; that
-tie-break is too weak to remove a wait the mesh exploits (measured: no weight up to 1000 N/s does from every
+tie-break is too weak to remove a wait the mesh exploits (measured: no weight from 1 to 3000 N/s does from every
 start), so the timing is made unique by :func:`earliest_peak`."""
 
 EARLIEST_SHARE = 1e-3
 """The peak's timing: :func:`earliest_peak` finds the earliest ``t_f`` at which ``Ft`` reaches ``1 − 1e-3`` of the
-largest ``Ft(t_f)`` the multi-start found (the reported peak is 0.1 % below that maximum; a smaller share makes
-the second solve infeasible where the maximum itself carries a mesh error, docs/decisions.md#max-force-timing)."""
+largest ``Ft(t_f)`` the multi-start found (the reported peak is 0.1 % below that maximum). On the minimal model the
+share moves ``t_f`` by about 1 ms a decade (docs/decisions.md#max-force-timing); a target closer to the maximum must
+also be met on the timing solve's own mesh, where the reachable maximum differs by its mesh error."""
 
 
 def max_tendon_force(
@@ -139,14 +140,22 @@ def earliest_peak(
     """The timing of a peak made unique: from ``solution`` (an optimum of ``problem``) with its initial rest cut
     off (:class:`ocp.rest.WithoutRest`, the motion starting at ``t = 0``), solve :func:`earliest_problem` at its
     ``Ft(t_f)``. Returns the timing problem (before the hyperextension guard's back-off, for refinement) and its
-    solution; ``problem`` and ``solution`` unchanged for a problem :func:`times_peak` does not apply to."""
+    solution; ``problem`` and ``solution`` unchanged for a problem :func:`times_peak` does not apply to, and, with a
+    note saying so, when the timing solve fails."""
     if not times_peak(problem):
         return problem, solution
     peak = float(solution.output("Ft", np.array([solution.t_final]))[0])
     timing = earliest_problem(problem, peak)
     rest = initial_rest(solution, Accuracy().tolerances(problem.model))
     rest = 0.0 if rest >= solution.t_final else rest
-    timed = solve(timing, options, WithoutRest(solution, rest))
+    try:
+        timed = solve(timing, options, WithoutRest(solution, rest))
+    except SolveFailed as exc:
+        failed = TIMING_NOTE + (
+            f"the earliest-t_f solve failed ({exc.status} after {exc.iterations} iterations): the maximum's own "
+            f"t_f = {solution.t_final:.4f} s is reported, and it is not unique (waiting at rest is free)"
+        )
+        return problem, replace(solution, notes=(*solution.notes, failed))
     note = TIMING_NOTE + (
         f"the earliest t_f at which Ft reaches {1 - EARLIEST_SHARE:g} of the maximum {peak:.1f} N found at "
         f"t_f = {solution.t_final:.4f} s (after {rest:.4f} s at rest); waiting at rest is free, so the maximum's own "

@@ -167,3 +167,19 @@ def test_a_refinement_resolve_that_fails_otherwise_is_not_retried(min_time_minim
     sol = min_time_minimal
     with pytest.raises(SolveFailed, match="infeasible"):
         refine_module.resolve_on_layout(sol, sol.mesh, sol.problem)
+
+
+def test_a_failed_timing_solve_keeps_the_maximum_with_a_note(monkeypatch) -> None:
+    import problems.max_force as max_force_module
+    from ocp.solution import SolveFailed
+
+    problem = max_tendon_force("minimal")
+    first = solve(problem, _nodes(20), guess_controls("peak")[0])  # the burst peak, 15 iterations
+
+    def failing(*args, **kwargs):
+        raise SolveFailed("no", "Infeasible_Problem_Detected", 7, {}, 0.1)
+
+    monkeypatch.setattr(max_force_module, "solve", failing)
+    timing, kept = earliest_peak(problem, first, _nodes(20))
+    assert timing is problem and kept.t_final == first.t_final and kept.objective == first.objective
+    assert kept.notes[-1].startswith("timing: the earliest-t_f solve failed (Infeasible_Problem_Detected")
