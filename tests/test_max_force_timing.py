@@ -183,3 +183,15 @@ def test_a_failed_timing_solve_keeps_the_maximum_with_a_note(monkeypatch) -> Non
     timing, kept = earliest_peak(problem, first, _nodes(20))
     assert timing is problem and kept.t_final == first.t_final and kept.objective == first.objective
     assert kept.notes[-1].startswith("timing: the earliest-t_f solve failed (Infeasible_Problem_Detected")
+
+
+def test_a_timed_peak_is_titled_by_its_force() -> None:
+    from problems.plots.style import result_text
+
+    problem = max_tendon_force("minimal")
+    first = solve(problem, _nodes(20), guess_controls("peak")[0])  # the burst peak, 2188.9 N at 2.7 ms
+    _, timed = earliest_peak(problem, first, _nodes(20))
+    ft = float(timed.output("Ft", np.array([timed.t_final]))[0])
+    assert ft == pytest.approx((1 - EARLIEST_SHARE) * float(first.output("Ft", np.array([first.t_final]))[0]))
+    assert result_text(timed) == f"Ft(T) = {ft:.4g} N at T = {timed.t_final:.4f} s"
+    assert result_text(solve(min_time_extension("minimal"), _nodes(20))).startswith("T = 0.25")

@@ -133,11 +133,16 @@ def mesh_text(nodes: int, scheme: str) -> str:
 
 def result_text(solution: Solution) -> str:
     """The answer of ``solution`` in words and units: ``T = 0.2714 s`` (min-time), ``Ft(T) = 1556 N at T = 0.31 s``
-    (a final value), ``∫Ft dt = 123.4 N·s`` (an integral), else the objective's value."""
+    (a final value, or the earliest ``T`` an output reaches: the max-force peak's timing), ``∫Ft dt = 123.4 N·s`` (an
+    integral), else the objective's value."""
     from ocp.objectives import Lagrange, MaximizeFinalOutput, MinimizeFinalTime
 
     objective = solution.problem.objective
     model = solution.model
+    reached = [name for name in solution.problem.terminal if name in model.output_names]
+    if isinstance(objective, MinimizeFinalTime) and reached:
+        value = float(solution.output(reached[0], np.array([solution.t_final]))[0])
+        return f"{reached[0]}(T) = {value:.4g} {model.unit(reached[0])} at T = {solution.t_final:.4f} s"
     if isinstance(objective, MinimizeFinalTime):
         return f"T = {solution.t_final:.4f} s"
     if isinstance(objective, MaximizeFinalOutput):
