@@ -123,7 +123,8 @@ def earliest_problem(problem: OcpProblem, peak: float, share: float = EARLIEST_S
 def times_peak(problem: OcpProblem) -> bool:
     """Whether :func:`earliest_peak` times ``problem``: the ``peak`` variant, ``Ft(t_f)`` maximised at a free
     ``t_f`` with the tie-break toward early ``t_f`` (not with an effort term). The ``extension`` variant's optimum is
-    the burst's initial peak, at ``t_f`` ≈ 3 ms from every start (no room for a wait), so it keeps its first solve."""
+    the burst's initial peak, milliseconds after the onset (docs/decisions.md#max-force-mesh), so it keeps its first
+    solve (not measured for a wait)."""
     obj = problem.objective
     return (
         problem.name == "max-force-peak"
