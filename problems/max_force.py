@@ -29,11 +29,12 @@ change the reachable peak, so ``t_f`` is not unique. The first solve maximises `
 tie-break is too weak to remove a wait the mesh exploits (measured: no weight from 1 to 3000 N/s does from every
 start), so the timing is made unique by :func:`earliest_peak`."""
 
-EARLIEST_SHARE = 1e-3
-"""The peak's timing: :func:`earliest_peak` finds the earliest ``t_f`` at which ``Ft`` reaches ``1 − 1e-3`` of the
-largest ``Ft(t_f)`` the multi-start found (the reported peak is 0.1 % below that maximum). On the minimal model the
-share moves ``t_f`` by about 1 ms a decade (docs/decisions.md#max-force-timing); a target closer to the maximum must
-also be met on the timing solve's own mesh, where the reachable maximum differs by its mesh error."""
+EARLIEST_SHARE = 5e-3
+"""The peak's timing: :func:`earliest_peak` finds the earliest ``t_f`` at which ``Ft`` reaches ``1 − 5e-3`` of the
+largest ``Ft(t_f)`` the multi-start found (the reported peak is 0.5 % below that maximum). The margin is what
+refinement needs: its narrower smoothing reaches less force than the default one, and at ``1 − 1e-3`` the narrowed
+re-solve of the simplified complete and complete models could not meet the target (500 iterations, infeasible);
+at ``1 − 5e-3`` both certify (docs/decisions.md#max-force-timing)."""
 
 
 def max_tendon_force(

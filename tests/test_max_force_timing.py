@@ -102,7 +102,7 @@ def test_only_max_force_settles() -> None:
 @pytest.mark.slow
 def test_minimal_peak_timing_is_unique_and_certifies() -> None:
     # docs/decisions.md#max-force-timing: the two countermovement starts end at t_f = 0.5751 and 0.5147 s (waits of
-    # 0.097 and 0.036 s at rest); their timed solutions at 0.47063 and 0.47029 s, Ft 5476.3 and 5476.4 N
+    # 0.097 and 0.036 s at rest); their timed solutions at 0.46097 and 0.46057 s, Ft 5454.4 and 5454.5 N
     problem = max_tendon_force("minimal")
     timed = []
     for guess in guess_controls("peak")[1::2]:
@@ -112,7 +112,7 @@ def test_minimal_peak_timing_is_unique_and_certifies() -> None:
         assert initial_rest(sol, Accuracy().tolerances(problem.model)) == 0.0
         timed.append(sol)
     t = [s.t_final for s in timed]
-    assert t[0] == pytest.approx(0.4705, abs=1e-3) and abs(t[0] - t[1]) < 1e-3
+    assert t[0] == pytest.approx(0.4610, abs=1e-3) and abs(t[0] - t[1]) < 1e-3
     for sol in timed:
         ft = float(sol.output("Ft", np.array([sol.t_final]))[0])
         assert ft >= 0.99 * 5481.9  # within 1 % of the untimed maximum (docs/decisions.md#max-force-mesh)
@@ -120,12 +120,12 @@ def test_minimal_peak_timing_is_unique_and_certifies() -> None:
 
 @pytest.mark.slow
 def test_solve_max_force_reports_the_timed_peak() -> None:
-    # measured: the multi-start's best 5481.9 N at 0.5147 s (0.036 s at rest); timed 5476.4 N at 0.4703 s
+    # measured: the multi-start's best 5481.9 N at 0.5147 s (0.036 s at rest); timed 5454.5 N at 0.46057 s
     result = solve_max_force(max_tendon_force("minimal"), QUIET)
     best = result.best
     assert isinstance(best.problem.objective, MinimizeFinalTime)
-    assert best.t_final == pytest.approx(0.4703, abs=1e-3)
-    assert best.peak("Ft")[0] == pytest.approx(5476.4, abs=1.0)
+    assert best.t_final == pytest.approx(0.4606, abs=1e-3)
+    assert float(best.output("Ft", np.array([best.t_final]))[0]) == pytest.approx(5454.5, abs=1.0)
     assert any(note.startswith("timing: the earliest t_f") for note in best.notes)
     assert len(result.attempts) == 4
 
@@ -195,3 +195,20 @@ def test_a_timed_peak_is_titled_by_its_force() -> None:
     assert ft == pytest.approx((1 - EARLIEST_SHARE) * float(first.output("Ft", np.array([first.t_final]))[0]))
     assert result_text(timed) == f"Ft(T) = {ft:.4g} N at T = {timed.t_final:.4f} s"
     assert result_text(solve(min_time_extension("minimal"), _nodes(20))).startswith("T = 0.25")
+
+
+@pytest.mark.slow
+def test_simplified_complete_timed_peak_certifies() -> None:
+    # docs/decisions.md#max-force-timing: the best start's 2529.7 N at 0.4826 s (0.050 s at rest) times to 2517.0 N at
+    # 0.41161 s; refinement certifies it at 0.415129 s (N 100 -> 114, smoothing 10x narrower, replay 0.43
+    # tolerances). At a share of 1e-3 the narrowed re-solve spent its 500 iterations and stayed uncertified.
+    from ocp.refine import refine
+
+    problem = max_tendon_force("simplified_complete")
+    first = solve(problem, QUIET, guess_controls("peak")[1])
+    timing, timed = earliest_peak(problem, first, QUIET)
+    assert timed.t_final == pytest.approx(0.4116, abs=1e-3)
+    result = refine(timed, problem=timing)
+    assert result.certified, result.reason
+    assert result.solution.t_final == pytest.approx(0.4151, abs=1e-3)
+    assert float(result.solution.output("Ft", np.array([result.solution.t_final]))[0]) >= 0.99 * 2529.0
