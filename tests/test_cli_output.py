@@ -134,8 +134,9 @@ def test_track_leads_with_the_fit_and_ends_with_the_replay(capsys, tmp_path):
 @pytest.fixture(scope="module")
 def max_force_output() -> Iterator[tuple[int, list[str]]]:
     """``solve max-force`` on the minimal model, N = 40, its 4 guesses, on the mesh graded 10:1 (the default before
-    2026-12-16; measured: 5457 N at 0.552 s, a replay 2.5e-2 rad from the optimiser, a dip between points), so that
-    every note and warning of a coarse max-force optimum shows."""
+    2026-12-16; measured: the maximum 5457 N at 0.5525 s, timed to 5430 N at 0.481 s, a replay 2.4e-2 rad from the
+    optimiser; docs/decisions.md#max-force-timing), so that the notes and warnings of a coarse max-force optimum
+    show."""
     import contextlib
     import io
 
@@ -158,12 +159,21 @@ def test_max_force_answer_explains_ft_above_fmax_and_warns_of_a_far_replay(max_f
 
 
 def test_max_force_explains_graded_levels_and_warns_of_a_dip(max_force_output):
-    # N = 40 (measured): n graded on 4 intervals, the interpolant dips to -5.7e-4 rad between points
+    # N = 40 (measured): n graded on 4 intervals. Before the peak's timing (docs/decisions.md#max-force-timing) its
+    # interpolant dipped to -5.7e-4 rad between points; the timed optimum stops short of full extension (min phi
+    # 3.5e-4 rad), so the dip warning is checked on that measured value
+    from problems.cli.answer import dip_warning
+
     text = "\n".join(max_force_output[1])
     assert re.search(
         r"note: n takes intermediate levels on [4-9] of 40 intervals \(between [0-9.]+ and [0-9.]+ s\)", text
     )
-    assert "warning: the optimiser's trajectory dips to phi = -" in text and "--refine splits those intervals" in text
+    assert "dips to phi" not in text
+    warning = dip_warning(-5.7e-4)
+    assert warning is not None
+    assert "the optimiser's trajectory dips to phi = -5.70e-04" in warning
+    assert "--refine splits those intervals" in warning
+    assert dip_warning(3.5e-4) is None
 
 
 def test_idle_note_only_for_a_wait_at_rest():
