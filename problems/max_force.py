@@ -1,9 +1,15 @@
 """Maximum tendon force: the largest tendon force a neural input can produce from rest hanging, never
-hyperextending (the thesis' second open question, Chapter VIII)."""
+hyperextending (the thesis' second open question, Chapter VIII).
+
+The peak's timing is made unique in two solves: the multi-start maximises ``Ft(t_f)`` at a free ``t_f``; since
+the hanging rest is an equilibrium, that maximum can be reached after any wait at rest, and the mesh uses the wait
+to move the motion's transients where its intervals suit them. :func:`earliest_peak` then cuts the optimum's wait
+off and solves for the earliest ``t_f`` at which ``Ft`` reaches ``1 − EARLIEST_SHARE`` of that maximum, a minimum
+time no wait can shorten (docs/decisions.md#max-force-timing)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -17,11 +23,16 @@ from ocp import (
     GuessSpec,
     MaximizeFinalOutput,
     MaximizeIntegral,
+    MinimizeFinalTime,
     OcpProblem,
     SimulatedGuess,
 )
 from ocp.guess import GuessRun
 from ocp.multistart import MultiStartResult, solve_multistart
+from ocp.refine import Accuracy
+from ocp.rest import WithoutRest, initial_rest
+from ocp.solution import Solution, SolveFailed
+from ocp.solve import solve
 
 from .settings import antagonist_free
 from .smoothing import reactivation_smoothing
@@ -30,8 +41,16 @@ VARIANTS = ("peak", "extension", "impulse")
 
 TIE_WEIGHT = 1.0
 """[N/s] The peak is ``Ft(t_f)`` at a free ``t_f``; because the hanging rest is an equilibrium, waiting does not
-change the reachable peak, so ``t_f`` is not unique. We maximise ``Ft(t_f) − 1 N/s · t_f``: among equal peaks the
-earliest wins, and the tie-break costs at most 1 N at ``t_f = 1 s``."""
+change the reachable peak, so ``t_f`` is not unique. The first solve maximises ``Ft(t_f) − 1 N/s · t_f``; that
+tie-break is too weak to remove a wait the mesh exploits (measured: no weight from 1 to 3000 N/s does from every
+start), so the timing is made unique by :func:`earliest_peak`."""
+
+EARLIEST_SHARE = 5e-3
+"""The peak's timing: :func:`earliest_peak` finds the earliest ``t_f`` at which ``Ft`` reaches ``1 − 5e-3`` of the
+largest ``Ft(t_f)`` the multi-start found (the reported peak is 0.5 % below that maximum). The margin is what
+refinement needs: its narrower smoothing reaches less force than the default one, and at ``1 − 1e-3`` the narrowed
+re-solve of the simplified complete and complete models could not meet the target (500 iterations, infeasible);
+at ``1 − 5e-3`` both certify (docs/decisions.md#max-force-timing)."""
 
 
 def max_tendon_force(
@@ -45,6 +64,8 @@ def max_tendon_force(
     * ``peak`` (default): ``Ft(t_f)`` at a free ``t_f ∈ [0.001, t_final or 1] s`` (minus the tie-break above),
       subject to ``φ ≥ 0``, ``n ∈ [0, 1]``; the leg may move either way before the peak (its countermovement
       switches the quadriceps on again, so a threshold model gets :func:`~problems.smoothing.reactivation_smoothing`).
+      Its timing is then made unique by :func:`earliest_peak` (what ``kneeocp solve`` and :func:`solve_max_force`
+      report; the studies do not: their ``objective`` column is this maximum's, in N).
     * ``extension``: the same with ``φ̇ ≤ 0`` throughout — the leg only ever extends (the literal reading of
       "the most force in the tendon during extension").
     * ``impulse``: ``∫₀ᵀ Ft dt`` over the fixed horizon ``T = t_final`` (default 0.3 s).
@@ -135,7 +156,81 @@ def guess_controls(variant: str) -> list[Control | GuessSpec]:
     return [burst, Burst(0.0, 0.15), Burst(0.0, 0.25)]
 
 
+TIMING_NOTE = "timing: "
+"""The start of the note :func:`earliest_peak` adds to the timed solution's notes (the CLI prints it as a note, not
+a warning)."""
+
+
+def earliest_problem(problem: OcpProblem, peak: float, share: float = EARLIEST_SHARE) -> OcpProblem:
+    """``problem``'s timing problem: minimise ``t_f`` subject to ``Ft(t_f) = (1 − share)·peak``, everything else
+    (bounds, smoothing, horizon) as ``problem``. From rest, the earliest time a force is reached is unique: no wait
+    at rest can shorten it."""
+    target = (1.0 - share) * peak
+    return replace(
+        problem,
+        objective=MinimizeFinalTime(),
+        terminal={**problem.terminal, "Ft": target},
+        description=f"the earliest t_f at which Ft reaches {target:.6g} N ({1 - share:g} of the maximum {peak:.6g} N)",
+    )
+
+
+def times_peak(problem: OcpProblem) -> bool:
+    """Whether :func:`earliest_peak` times ``problem``: the ``peak`` variant, ``Ft(t_f)`` maximised at a free
+    ``t_f`` with the tie-break toward early ``t_f`` (not with an effort term). The ``extension`` variant's optimum is
+    the burst's initial peak, milliseconds after the onset (docs/decisions.md#max-force-mesh), so it keeps its first
+    solve (not measured for a wait)."""
+    obj = problem.objective
+    return (
+        problem.name == "max-force-peak"
+        and problem.free_time
+        and isinstance(obj, MaximizeFinalOutput)
+        and obj.name == "Ft"
+        and obj.time_weight > 0
+    )
+
+
+def earliest_peak(
+    problem: OcpProblem, solution: Solution, options: CollocationOptions | None = None
+) -> tuple[OcpProblem, Solution]:
+    """The timing of a peak made unique: from ``solution`` (an optimum of ``problem``) with its initial rest cut
+    off (:class:`ocp.rest.WithoutRest`, the motion starting at ``t = 0``), solve :func:`earliest_problem` at its
+    ``Ft(t_f)``. Returns the timing problem (before the hyperextension guard's back-off, for refinement) and its
+    solution; ``problem`` and ``solution`` unchanged for a problem :func:`times_peak` does not apply to, and, with a
+    note saying so, when the timing solve fails."""
+    if not times_peak(problem):
+        return problem, solution
+    peak = float(solution.output("Ft", np.array([solution.t_final]))[0])
+    timing = earliest_problem(problem, peak)
+    rest = initial_rest(solution, Accuracy().tolerances(problem.model))
+    rest = 0.0 if rest >= solution.t_final else rest
+    try:
+        timed = solve(timing, options, WithoutRest(solution, rest))
+    except SolveFailed as exc:
+        failed = TIMING_NOTE + (
+            f"the earliest-t_f solve failed ({exc.status} after {exc.iterations} iterations): the maximum's own "
+            f"t_f = {solution.t_final:.4f} s is reported, and it is not unique (waiting at rest is free)"
+        )
+        return problem, replace(solution, notes=(*solution.notes, failed))
+    note = TIMING_NOTE + (
+        f"the earliest t_f at which Ft reaches {1 - EARLIEST_SHARE:g} of the maximum {peak:.1f} N found at "
+        f"t_f = {solution.t_final:.4f} s (after {rest:.4f} s at rest); waiting at rest is free, so the maximum's own "
+        "t_f is not unique"
+    )
+    return timing, replace(
+        timed,
+        iterations=solution.iterations + timed.iterations,
+        wall_time_s=solution.wall_time_s + timed.wall_time_s,
+        build_time_s=solution.build_time_s + timed.build_time_s,
+        guard_time_s=solution.guard_time_s + timed.guard_time_s,
+        stages=tuple(replace(st, kept=False) for st in solution.stages) + timed.stages,
+        notes=(*solution.notes, *timed.notes, note),
+    )
+
+
 def solve_max_force(problem: OcpProblem, options: CollocationOptions | None = None) -> MultiStartResult:
-    """Solve a :func:`max_tendon_force` problem from every guess of :func:`guess_controls`; keep the best."""
+    """Solve a :func:`max_tendon_force` problem from every guess of :func:`guess_controls`, keep the best, and (for
+    the peak) time it with :func:`earliest_peak`; ``best`` is the timed solution, ``attempts`` the starts'."""
     variant = problem.name.removeprefix("max-force-")
-    return solve_multistart(problem, options, list(guess_controls(variant)))
+    result = solve_multistart(problem, options, list(guess_controls(variant)))
+    _, best = earliest_peak(problem, result.best, options)
+    return MultiStartResult(best, result.attempts)
