@@ -76,20 +76,32 @@ optima replay to ``|φ̇(T)|`` up to 1.2e-3 rad/s, a bounded input to 4.6e-3 rad
 optimum to 0.57 rad/s (see docs/decisions.md#hostile-inputs)."""
 
 
+CERTIFY_SCALE_SHARE = 1e-2
+"""A terminal condition on a quantity without its own entry in :data:`CERTIFY_TOLERANCE` (the timed max-force
+peak's ``Ft(T)``) is met within 1e-2 of the quantity's scale (``Ft``: 10 N). Before this check existed such
+conditions were not checked, and the complete model's timed peak read certified with a replay 58 N short at
+``T`` (docs/decisions.md#certify-any-terminal)."""
+
+
 def certify(report: ReplayReport, terminal: dict[str, float], tolerance: dict[str, float] | None = None) -> list[str]:
     """The terminal conditions ``terminal`` (a problem's) that the replay's final state misses beyond ``tolerance``
-    (default :data:`CERTIFY_TOLERANCE`; states without a tolerance are not checked), each in words; an empty list
-    certifies the optimum: the exact model under its control does what the optimiser claims."""
+    (default :data:`CERTIFY_TOLERANCE`, and :data:`CERTIFY_SCALE_SHARE` of its scale for any other state or
+    output), each in words; an empty list certifies the optimum: the exact model under its control does what the
+    optimiser claims."""
     tol = CERTIFY_TOLERANCE if tolerance is None else tolerance
+    model = report.trajectory.model
+    T = float(report.t[-1])
     misses = []
     for name, target in terminal.items():
         if name in tol and name in report.state_names:
-            reached = float(report.replay_states[report.state_names.index(name), -1])
-            if not abs(reached - target) <= tol[name]:
-                misses.append(
-                    f"{name}(T) = {reached:.4g} misses the target {target:g} by {reached - target:.2g} "
-                    f"(tolerance {tol[name]:g})"
-                )
+            reached, allowed = float(report.replay_states[report.state_names.index(name), -1]), tol[name]
+        else:
+            reached, allowed = report.trajectory.value_at(name, T), CERTIFY_SCALE_SHARE * model.scale(name)
+        if not abs(reached - target) <= allowed:
+            misses.append(
+                f"{name}(T) = {reached:.4g} misses the target {target:g} by {reached - target:.2g} "
+                f"(tolerance {allowed:g})"
+            )
     return misses
 
 
