@@ -150,7 +150,10 @@ def max_force_output() -> Iterator[tuple[int, list[str]]]:
 def test_max_force_answer_explains_ft_above_fmax_and_warns_of_a_far_replay(max_force_output):
     code, lines = max_force_output
     text = "\n".join(lines)
-    assert code == 0
+    # the coarse timed peak's replay reaches Ft(T) 11 N above its target: beyond the verdict's 10 N
+    # (docs/decisions.md#certify-any-terminal), so it is uncertified, exit 1
+    assert code == 1
+    assert lines[-1].startswith("uncertified: the exact-model replay Ft(T) = "), lines[-1]
     assert re.match(r"Peak quadriceps tendon force \d+ N at [0-9.]+ s, from rest hanging", lines[0]), lines[0]
     peak = float(lines[0].split()[4])
     assert peak > 3913  # above Fmax: explained
