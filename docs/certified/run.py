@@ -515,56 +515,54 @@ def certified_tables() -> str:
     return "\n".join(out)
 
 
+def _reproducible_block(intro: str, fields: list[str], headings: list[str]) -> list[str]:
+    """One table of ``reproducible.csv``: an introduction (none for the first), the checked-table comment naming
+    ``fields`` and the header row ``headings``."""
+    lead = ["", intro, ""] if intro else []
+    return [
+        *lead,
+        f"<!-- table certified/reproducible.csv by model: {' | '.join(fields)} -->",
+        "| " + " | ".join(headings) + " |",
+        "|---" * len(headings) + "|",
+    ]
+
+
 def reproducible_tables() -> str:
-    """The markdown tables of ``reproducible.csv``: the exact ``T`` and its terminal miss, the relative spreads."""
+    """The exact and mesh ``T`` from every path, at the default Bm and at the interrupted point, Bm = 180."""
     rows = _read("reproducible.csv")
     if not rows:
         return ""
     models = list(dict.fromkeys(r["model"] for r in rows))
+    by_model = {m: {(r["path"], float(r["Bm"])): r for r in rows if r["model"] == m} for m in models}
     at = f"@Bm={DEFAULT_BM:g}"
     fields = [f"exact_final_time@path=cold{at}"] + [f"relative_exact@path={p}{at}" for p in PATHS[1:]]
     fields += [f"exact_miss_phi@path=cold{at}", f"exact_miss_phi_dot@path=cold{at}"]
-    out = [
-        f"<!-- table certified/reproducible.csv by model: {' | '.join(fields)} -->",
-        "| model | exact T, cold [s] | warm | sweep | resumed | Dask | exact miss φ(T) [rad] "
-        "| exact miss φ̇(T) [rad/s] |",
-        "|---" * 8 + "|",
-    ]
-    for m in models:
-        mine = {(r["path"], float(r["Bm"])): r for r in rows if r["model"] == m}
+    headings = ["model", "exact T, cold [s]", "warm", "sweep", "resumed", "Dask"]
+    out = _reproducible_block("", fields, [*headings, "exact miss φ(T) [rad]", "exact miss φ̇(T) [rad/s]"])
+    for m, mine in by_model.items():
         cold = mine[("cold", DEFAULT_BM)]
         cells = [LABEL[m], f"{float(cold['exact_final_time']):.10g}"]
         cells += [_g(mine[(p, DEFAULT_BM)]["relative_exact"]) for p in PATHS[1:]]
         cells += [_g(cold["exact_miss_phi"]), _g(cold["exact_miss_phi_dot"])]
         out.append("| " + " | ".join(cells) + " |")
     fields = [f"final_time@path=cold{at}"] + [f"relative_mesh@path={p}{at}" for p in PATHS[1:]]
-    out += [
-        "",
-        "The mesh's own `T` (LGR-3, N = 100) from the same solves, and its relative distance from the cold one:",
-        "",
-        f"<!-- table certified/reproducible.csv by model: {' | '.join(fields)} -->",
-        "| model | mesh T, cold [s] | warm | sweep | resumed | Dask |",
-        "|---" * 6 + "|",
-    ]
-    for m in models:
-        mine = {(r["path"], float(r["Bm"])): r for r in rows if r["model"] == m}
+    intro = "The mesh's own `T` (LGR-3, N = 100) from the same solves, and its relative distance from the cold one:"
+    out += _reproducible_block(intro, fields, ["model", "mesh T, cold [s]", *headings[2:]])
+    for m, mine in by_model.items():
         cells = [LABEL[m], f"{float(mine[('cold', DEFAULT_BM)]['final_time']):.9g}"]
         cells += [_g(mine[(p, DEFAULT_BM)]["relative_mesh"]) for p in PATHS[1:]]
         out.append("| " + " | ".join(cells) + " |")
     at = "@Bm=180"
     fields = [f"exact_final_time@path=sweep{at}"] + [f"relative_exact@path={p}{at}" for p in PATHS[3:]]
     fields += [f"final_time@path=sweep{at}"] + [f"relative_mesh@path={p}{at}" for p in PATHS[3:]]
-    out += [
-        "",
+    intro = (
         "At Bm = 180 N·s/m, the point the interruption hits (solved cold after the resume, warm from Bm = 100 in the "
-        "uninterrupted sweep), against the uninterrupted sweep:",
-        "",
-        f"<!-- table certified/reproducible.csv by model: {' | '.join(fields)} -->",
-        "| model | exact T, sweep [s] | resumed | Dask | mesh T, sweep [s] | resumed | Dask |",
-        "|---" * 7 + "|",
-    ]
-    for m in models:
-        mine = {(r["path"], float(r["Bm"])): r for r in rows if r["model"] == m}
+        "uninterrupted sweep), against the uninterrupted sweep:"
+    )
+    out += _reproducible_block(
+        intro, fields, ["model", "exact T, sweep [s]", "resumed", "Dask", "mesh T, sweep [s]", "resumed", "Dask"]
+    )
+    for m, mine in by_model.items():
         sweep = mine[("sweep", 180.0)]
         cells = [LABEL[m], f"{float(sweep['exact_final_time']):.10g}"]
         cells += [_g(mine[(p, 180.0)]["relative_exact"]) for p in PATHS[3:]]
