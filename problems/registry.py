@@ -8,7 +8,7 @@ solved on, and its default initial guesses; :func:`guesses` adds the multi-start
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Any, Protocol
 
@@ -19,7 +19,7 @@ from ocp import CollocationOptions, OcpProblem, Solution
 
 from .max_force import VARIANTS, earliest_peak, guess_controls, max_tendon_force
 from .min_time import BrakeGuess, min_time_extension, min_time_smoothing
-from .settings import ProblemSettings
+from .settings import ProblemSettings, antagonist_free
 
 ALTERNATIVE_BURSTS = (0.15, 0.3, 0.1, 0.25, 0.2)
 """Burst lengths [s] of the multi-start's first alternatives, tried in this order after a problem's own guesses."""
@@ -96,9 +96,10 @@ def _min_time(
 ) -> OcpProblem:
     """Min-time extension to ``φ(T) = settings.target_angle``, with the settings' bounds and effort (and the
     smoothing of a silent antagonist when the bounds hold ``n_h`` at 0)."""
-    smoothing = min_time_smoothing(model, silent_antagonist=settings.bounds.get("n_h", (None, None))[1] == 0.0)
-    problem = min_time_extension(model, params, target_phi=settings.target_angle, smoothing=smoothing)
-    return settings.apply(problem)
+    problem = settings.apply(min_time_extension(model, params, target_phi=settings.target_angle))
+    if problem.model.antagonist and not antagonist_free(problem):
+        return replace(problem, smoothing=min_time_smoothing(model, silent_antagonist=True))
+    return problem
 
 
 def _max_force(
