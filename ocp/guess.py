@@ -112,14 +112,7 @@ class WarmStart(GuessSpec):
 
     def run(self, problem: OcpProblem) -> GuessRun | None:
         sol = self.solution
-        control, T = sol.control_function(), sol.t_final
-        try:
-            traj = simulate(
-                problem.model, problem.params, control, T, problem.initial_state(), smoothing=problem.smoothing
-            )
-        except SimulationFailed:
-            return None
-        return GuessRun(traj, control, T, "warm start")
+        return simulated_run(problem, sol.control_function(), sol.t_final, "warm start")
 
     def make(self, trans: Transcription, run: GuessRun | None) -> Guess:
         return warm_start_guess(trans, self.solution)
@@ -215,10 +208,22 @@ def guess_run(prob: OcpProblem, control: AnyInputs = None) -> GuessRun:
     return GuessRun(traj, traj.control, _clip_time(prob, T), source)
 
 
-def warm_start_guess(trans: Transcription, previous: Solution) -> Guess:
-    """A previous solution, re-interpolated onto this transcription's points (its ``T`` scaled along)."""
-    T = _clip_time(trans.problem, previous.t_final)
-    times = trans.point_times(T) * (previous.t_final / T)
+def simulated_run(problem: OcpProblem, control: Any, T: float, source: str) -> GuessRun | None:
+    """``control`` simulated from ``problem``'s initial state on its smoothed model for ``T`` (what an adapted mesh
+    follows), or ``None`` if the simulation fails."""
+    try:
+        traj = simulate(problem.model, problem.params, control, T, problem.initial_state(), smoothing=problem.smoothing)
+    except SimulationFailed:
+        return None
+    return GuessRun(traj, control, T, source)
+
+
+def warm_start_guess(trans: Transcription, previous: Solution, start: float = 0.0) -> Guess:
+    """A previous solution from its time ``start`` on (0: all of it), re-interpolated onto this transcription's
+    points (its remaining duration scaled to this ``T``)."""
+    moved = previous.t_final - start
+    T = _clip_time(trans.problem, moved)
+    times = trans.point_times(T) * (moved / T) + start
     X = previous.evaluate(times)
     mesh = times[:: trans.scheme.m]
     U = previous.control(0.5 * (mesh[:-1] + mesh[1:]))

@@ -10,14 +10,14 @@ the stretch; :class:`WithoutRest` starts a solve from the optimum with it cut of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dynamics import Inputs, PiecewiseConstant, SimulationFailed, simulate
+from dynamics import Inputs, PiecewiseConstant
 
 from .collocation import Transcription, input_bounds
-from .guess import Guess, GuessRun, GuessSpec, _clip_time
+from .guess import Guess, GuessRun, GuessSpec, simulated_run, warm_start_guess
 from .problem import OcpProblem
 from .solution import Solution
 
@@ -70,21 +70,10 @@ class WithoutRest(GuessSpec):
         return Inputs(sol.model.input_names, {n: PiecewiseConstant(t, v[k:]) for n, v in sol.inputs.items()})
 
     def run(self, problem: OcpProblem) -> GuessRun | None:
-        control, T = self.inputs(), self.solution.t_final - self.rest
-        try:
-            traj = simulate(
-                problem.model, problem.params, control, T, problem.initial_state(), smoothing=problem.smoothing
-            )
-        except SimulationFailed:
-            return None
-        return GuessRun(traj, control, T, f"warm start without its first {self.rest:.4g} s at rest")
+        T = self.solution.t_final - self.rest
+        return simulated_run(problem, self.inputs(), T, f"warm start without its first {self.rest:.4g} s at rest")
 
     def make(self, trans: Transcription, run: GuessRun | None) -> Guess:
-        previous = self.solution
-        moved = previous.t_final - self.rest
-        T = _clip_time(trans.problem, moved)
-        times = trans.point_times(T) * (moved / T) + self.rest
-        X = previous.evaluate(times)
-        mesh = times[:: trans.scheme.m]
-        U = previous.control(0.5 * (mesh[:-1] + mesh[1:]))
-        return Guess(X, U, T, f"warm start without its first {self.rest:.4g} s at rest (N={previous.n_intervals})")
+        guess = warm_start_guess(trans, self.solution, self.rest)
+        n = self.solution.n_intervals
+        return replace(guess, source=f"warm start without its first {self.rest:.4g} s at rest (N={n})")
