@@ -47,11 +47,12 @@ add up along the replay, so each may spend only part of it)."""
 MAX_SPLIT = 4
 """At most this many parts per interval and round."""
 
-OWN_MODEL_SHARE = 0.5
+OWN_MODEL_SHARE = 1.0
 """A round that misses first replays the control on the optimiser's own smoothed model: if that replay stays within
-this share of the tolerance (and nothing dips below 0), the mesh is not the cause and the smoothing is narrowed;
-otherwise the intervals whose local errors exceed their share are split (or, if none does, the largest halved, as
-their errors add up along the replay)."""
+this share of the tolerance (and nothing dips below 0), the mesh already meets the accuracy on the model it solves,
+so splitting cannot remove the miss and the smoothing is narrowed; otherwise the intervals whose local errors exceed
+their share are split (or, if none does, the largest halved, as their errors add up along the replay); see
+docs/decisions.md#narrow-first."""
 
 SHARPENING = 10.0
 """When the smoothing, not the mesh, is the cause, every smoothing width is divided by this and the problem

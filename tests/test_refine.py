@@ -109,3 +109,17 @@ def test_a_spent_budget_is_reported_not_certified(coarse_refinement):
     too_few = refine(solution, max_intervals=21, problem=solution.problem)
     assert not too_few.certified and "would exceed the budget of 21" in too_few.reason
     assert float(np.max(local_errors(solution, Accuracy()))) > 10.0  # the mesh is the cause (measured 48)
+
+
+@pytest.mark.slow
+def test_a_mesh_that_meets_the_accuracy_on_its_own_model_narrows_the_smoothing_first():
+    # the default complete-model optimum (N = 100): its own smoothed model replays within 0.62 tolerances, the exact
+    # model misses by 2.29 (on lm_dot; measured, docs/decisions.md#narrow-first), so splitting cannot remove the miss:
+    # one re-solve with a 10x narrower smoothing on the same mesh meets the accuracy (measured 0.61 tolerances)
+    problem = min_time_extension("complete")
+    result = refine(solve(problem, CollocationOptions(ipopt=QUIET)), problem=problem)
+    first, last = result.rounds[0], result.rounds[-1]
+    assert first.replay_error > 1.0 and first.own_model_error <= 1.0
+    assert result.certified and len(result.rounds) == 2
+    assert last.n_intervals == first.n_intervals == 100 and last.smoothing_narrowed == 10.0
+    assert last.replay_error <= 1.0
