@@ -20,6 +20,7 @@ from .backoff import guard_hyperextension
 from .collocation import input_bounds, transcribe
 from .guess import REACH_TOL, GuessSpec, SimulatedGuess, UnreachableByBurst, WarmStart, as_guess
 from .hessian import hessian_options
+from .jacobian import nlp_functions
 from .mesh import MeshLayout, adapted_mesh
 from .options import CollocationOptions
 from .problem import OcpProblem
@@ -361,10 +362,10 @@ def solve_on_mesh(
     trans = transcribe(problem, options, layout)
     g0 = guess.make(trans, run)
     w0 = trans.pack(g0.X, g0.U, g0.T)
-    nlpsol_options = {**NLPSOL_OPTIONS, "ipopt": options.ipopt.options(), "expand": options.expand}
-    solver = ca.nlpsol(
-        "knee_ocp", "ipopt", trans.nlp, {**nlpsol_options, **hessian_options(trans, options.ipopt.hessian)}
-    )
+    # the oracle comes expanded (when options.expand) and with its Jacobian, shared with any solve of the same NLP
+    oracle, jacobian = nlp_functions(trans.nlp, options.expand)
+    nlpsol_options = {**NLPSOL_OPTIONS, "ipopt": options.ipopt.options(), "expand": False, "jac_g": jacobian}
+    solver = ca.nlpsol("knee_ocp", "ipopt", oracle, {**nlpsol_options, **hessian_options(trans, options.ipopt.hessian)})
     build = time.perf_counter() - started
     t0 = time.perf_counter()
     duals = {}
