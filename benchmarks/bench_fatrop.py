@@ -5,7 +5,7 @@ N = 100 in under 2 s on every model"; could a structure-exploiting OCP solver ge
 Run from the repository root::
 
     PYTHONPATH=. python benchmarks/bench_fatrop.py [--models complete reduced] [--nodes 100] [--repeats 1]
-        [--out benchmarks/results/fatrop.txt]
+        [--out benchmarks/results/fatrop.txt] [--convexify eigen-clip] [--stage-hessian exact]
 
 Per model (``M+hamstrings``, at the target of ``benchmarks/bench_antagonist.py``: ``φ(T) = 0`` on the minimal
 model, 0.05 rad on the others), three rows:
@@ -28,12 +28,17 @@ automatic structure detection accepts the problem only with the variables declar
 (``x_0, u_0, x_1, u_1, …``) and each stage's gap constraint declared first. Unlike ours it has no control
 regularisation (``Σ (u_k − u_{k−1})²`` couples two stages) and no guard re-solve.
 
-``wall_s`` is the whole call (mesh, transcription, guess, building the solver, the solve; ours also its guard
-replay), ``solver_s`` the solver call's seconds (ours: IPOPT's over every stage; the stage form: CasADi's
-``t_wall_total``), ``hess_s`` the seconds in exact-Hessian evaluations. Both are medians of
-``--repeats``; a failed solve is timed once. ``replay φ(T)`` is the exact (unsmoothed) model integrated under the
-optimum's piecewise-constant inputs with ``ocp.replay``'s integrator settings. Nothing is tuned: FATROP gets
-``tol = 1e-8`` and ``max_iter = 3000`` (IPOPT's), its other options at their defaults.
+``wall`` is the whole call (mesh, transcription, guess, building the solver, the solve; ours also its guard replay),
+``solver`` the solver call's seconds (ours: IPOPT's over every stage; the stage form: CasADi's ``t_wall_total``), split
+into ``hess`` (CasADi's exact-Hessian function) and, for FATROP, its own ``steps`` (the search directions, its Riccati
+recursion in place of MUMPS) and ``evals`` (every function evaluation with its copy into the stage blocks); ``Hessians``
+counts the Hessian evaluations, which include FATROP's restoration iterations (its ``iter`` does not). Seconds are
+medians of ``--repeats``; a failed solve is timed once. ``replay miss`` is ``φ(T)`` of the exact (unsmoothed) model
+integrated under the optimum's piecewise-constant inputs with ``ocp.replay``'s integrator settings, minus the target.
+Nothing is tuned: FATROP gets ``tol = 1e-8`` and ``max_iter = 3000`` (IPOPT's), its other options at their defaults.
+``--convexify`` passes CasADi's ``convexify_strategy`` to FATROP (its Hessian made positive definite before FATROP sees
+it); ``--stage-hessian exact`` solves the stage form by IPOPT with the exact Hessian, FATROP's, to tell the Hessian's
+part from the solver's.
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -75,12 +80,15 @@ class Timing:
 
     wall_s: float
     solver_s: float
-    hess_s: float
     T: float
     iterations: int
     status: str
     success: bool
     replay_phi: float
+    parts: tuple[tuple[str, float], ...] = ()
+    """Named shares of ``solver_s`` [s] (medians): the exact Hessian's evaluations, FATROP's own split."""
+    hessians: int = 0
+    """Exact-Hessian evaluations (FATROP counts its restoration iterations only here)."""
 
 
 def build_problem(model: str, target: float) -> OcpProblem:
@@ -100,13 +108,20 @@ def time_ours(problem: OcpProblem, options: CollocationOptions, repeats: int) ->
             sol = solve(problem, options, BrakeGuess())
         except SolveFailed as exc:
             wall = time.perf_counter() - started
-            return Timing(wall, exc.wall_time_s, float("nan"), float("nan"), exc.iterations, exc.status, False, np.nan)
+            nan = float("nan")
+            return Timing(wall, exc.wall_time_s, nan, exc.iterations, exc.status, False, nan)
         walls.append(time.perf_counter() - started)
         ipopts.append(sol.wall_time_s)
     assert sol is not None
     phi = sol.replay_report.final_angle if sol.replay_report is not None else float("nan")
     return Timing(
-        statistics.median(walls), statistics.median(ipopts), 0.0, sol.t_final, sol.iterations, sol.status, True, phi
+        statistics.median(walls),
+        statistics.median(ipopts),
+        sol.t_final,
+        sol.iterations,
+        sol.status,
+        True,
+        phi,
     )
 
 
@@ -234,9 +249,18 @@ NLPSOL_OPTIONS: dict[str, Any] = {"expand": True, "print_time": False, "record_t
 """CasADi's options of both stage-form solvers: expanded to SX as ours, the solver call timed (``t_wall_total``)."""
 
 
-def solver_seconds(stats: dict[str, Any]) -> tuple[float, float]:
-    """The solver call's seconds and those in exact-Hessian evaluations, from ``Opti.stats()``."""
-    return float(stats.get("t_wall_total", float("nan"))), float(stats.get("t_wall_nlp_hess_l", 0.0))
+def solver_parts(stats: dict[str, Any]) -> dict[str, float]:
+    """Shares of the solver call [s] from ``Opti.stats()``: CasADi's exact-Hessian function (``hess``); for FATROP
+    also its own split, the search directions (``steps``, the Riccati recursion that replaces MUMPS) and every
+    function evaluation with its copy into the stage blocks (``evals``)."""
+    parts = {}
+    if "t_wall_nlp_hess_l" in stats:
+        parts["hess"] = float(stats["t_wall_nlp_hess_l"])
+    own = stats.get("fatrop")
+    if own:
+        parts["steps"] = float(own["compute_sd_time"])
+        parts["evals"] = sum(float(v) for k, v in own.items() if k.startswith("eval_") and k.endswith("_time"))
+    return parts
 
 
 def solver_status(stats: dict[str, Any]) -> str:
@@ -245,18 +269,22 @@ def solver_status(stats: dict[str, Any]) -> str:
     return status if isinstance(status, str) else f"{stats.get('unified_return_status')}, flag {status}"
 
 
-def time_stage_form(problem: OcpProblem, options: CollocationOptions, solver: str, repeats: int) -> Timing:
-    """``repeats`` solves of the stage-form problem by ``solver`` (``fatrop`` or ``ipopt``)."""
+def time_stage_form(
+    problem: OcpProblem, options: CollocationOptions, solver: str, repeats: int, convexify: str | None = None
+) -> Timing:
+    """``repeats`` solves of the stage-form problem by ``solver`` (``fatrop`` or ``ipopt`` with ``options.ipopt``);
+    ``convexify``: CasADi's ``convexify_strategy`` of FATROP's Hessian (default: none)."""
     walls: list[float] = []
     own: list[float] = []
-    hess: list[float] = []
-    result: tuple[float, int, str, float] = (float("nan"), -1, "", float("nan"))
+    parts: list[dict[str, float]] = []
+    result: tuple[float, int, str, float, int] = (float("nan"), -1, "", float("nan"), 0)
     for _ in range(repeats):
         started = time.perf_counter()
         form = stage_form(problem, options)
         opti = form.opti
         if solver == "fatrop":
-            opti.solver("fatrop", {**NLPSOL_OPTIONS, "structure_detection": "auto", "fatrop": FATROP_OPTIONS})
+            extra = {} if convexify is None else {"convexify_strategy": convexify}
+            opti.solver("fatrop", {**NLPSOL_OPTIONS, **extra, "structure_detection": "auto", "fatrop": FATROP_OPTIONS})
         else:
             opti.solver("ipopt", NLPSOL_OPTIONS, options.ipopt.options())
         try:
@@ -264,41 +292,44 @@ def time_stage_form(problem: OcpProblem, options: CollocationOptions, solver: st
         except RuntimeError:
             wall = time.perf_counter() - started
             stats = opti.stats()
-            s, h = solver_seconds(stats)
-            iterations = int(stats.get("iter_count", -1))
-            return Timing(wall, s, h, float("nan"), iterations, solver_status(stats), False, float("nan"))
+            return Timing(
+                wall,
+                float(stats.get("t_wall_total", float("nan"))),
+                float("nan"),
+                int(stats.get("iter_count", -1)),
+                solver_status(stats),
+                False,
+                float("nan"),
+                tuple(solver_parts(stats).items()),
+                int(stats.get("n_call_nlp_hess_l", 0)),
+            )
         walls.append(time.perf_counter() - started)
         stats = sol.stats()
-        s, h = solver_seconds(stats)
-        own.append(s)
-        hess.append(h)
+        own.append(float(stats["t_wall_total"]))
+        parts.append(solver_parts(stats))
         T = float(sol.value(form.xs[0][-1])) * form.trans.time_scale
-        result = (T, int(stats["iter_count"]), solver_status(stats), replay_phi(form, sol))
-    T, iterations, status, phi = result
-    return Timing(
-        statistics.median(walls),
-        statistics.median(own),
-        statistics.median(hess),
-        T,
-        iterations,
-        status,
-        True,
-        phi,
-    )
+        hessians = int(stats.get("n_call_nlp_hess_l", 0))
+        result = (T, int(stats["iter_count"]), solver_status(stats), replay_phi(form, sol), hessians)
+    T, iterations, status, phi, hessians = result
+    medians = tuple((k, statistics.median(p[k] for p in parts)) for k in parts[0])
+    return Timing(statistics.median(walls), statistics.median(own), T, iterations, status, True, phi, medians, hessians)
 
 
-def describe(label: str, t: Timing, baseline: Timing | None = None) -> str:
+def _parts(t: Timing) -> str:
+    shares = "".join(f", {name} {value:.2f} s" for name, value in t.parts)
+    return shares + (f", {t.hessians} Hessians" if t.hessians else "")
+
+
+def describe(label: str, t: Timing, target: float, baseline: Timing | None = None) -> str:
     if not t.success:
         return (
             f"  {label:<7} FAILED {t.status} after {t.iterations} iterations, {t.wall_s:.2f} s wall, "
-            f"solver {t.solver_s:.2f} s (timed once)"
+            f"solver {t.solver_s:.2f} s{_parts(t)} (timed once)"
         )
     per_iter = 1e3 * t.solver_s / max(t.iterations, 1)
     text = (
         f"  {label:<7} T={t.T:.6f} s iter={t.iterations} wall={t.wall_s:.3f} s solver={t.solver_s:.3f} s "
-        f"({per_iter:.1f} ms/iter"
-        + (f", hess={t.hess_s:.3f} s" if t.hess_s > 0 else "")
-        + f") replay phi(T)={t.replay_phi:.2e} rad ({t.status})"
+        f"({per_iter:.1f} ms/iter{_parts(t)}) replay miss {t.replay_phi - target:.1e} rad ({t.status})"
     )
     if baseline is not None and baseline.success:
         text += f"; wall/ours {t.wall_s / baseline.wall_s:.2f}, iter/ours {t.iterations / baseline.iterations:.2f}"
@@ -311,24 +342,37 @@ def main() -> None:
     ap.add_argument("--nodes", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--out", default="benchmarks/results/fatrop.txt")
+    ap.add_argument(
+        "--convexify",
+        choices=("regularize", "eigen-reflect", "eigen-clip"),
+        help="CasADi's convexify_strategy for FATROP's exact Hessian (default: none)",
+    )
+    ap.add_argument(
+        "--stage-hessian",
+        choices=("limited-memory", "exact"),
+        default="limited-memory",
+        help="IPOPT's Hessian on the stage form (ours keeps L-BFGS)",
+    )
     args = ap.parse_args()
     options = CollocationOptions(n_intervals=args.nodes, ipopt=IpoptSettings(print_level=0))
+    stage_options = replace(options, ipopt=replace(options.ipopt, hessian=args.stage_hessian))
     lines = [
         f"two-input min-time from the brake guess, N = {args.nodes}, LGR-3, median of {args.repeats}; "
-        f"FATROP options {FATROP_OPTIONS}; ratios against ours in the same run"
+        f"FATROP options {FATROP_OPTIONS}, convexify_strategy {args.convexify or 'none'}; IPOPT on the stage form "
+        f"with the {args.stage_hessian} Hessian; ratios against ours in the same run"
     ]
     for name in args.models:
         target = TARGETS[name]
         problem = build_problem(f"{name}+hamstrings", target)
         ours = time_ours(problem, options, args.repeats)
-        fatrop = time_stage_form(problem, options, "fatrop", args.repeats)
-        ipopt = time_stage_form(problem, options, "ipopt", args.repeats)
+        fatrop = time_stage_form(problem, options, "fatrop", args.repeats, args.convexify)
+        ipopt = time_stage_form(problem, stage_options, "ipopt", args.repeats)
         under = [label for label, t in (("ours", ours), ("fatrop", fatrop)) if t.success and t.wall_s < GOAL_S]
         block = [
             f"{name}+hamstrings, target phi(T) = {target:g} rad:",
-            describe("ours", ours),
-            describe("fatrop", fatrop, ours),
-            describe("ipopt", ipopt, ours),
+            describe("ours", ours, target),
+            describe("fatrop", fatrop, target, ours),
+            describe("ipopt", ipopt, target, ours),
             f"  under {GOAL_S:g} s: {', '.join(under) or 'none'}",
         ]
         print("\n".join(block), flush=True)
