@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +29,7 @@ from scipy.optimize import minimize, root
 from dynamics import Inputs, PiecewiseConstant, SimulationFailed, Trajectory, simulate
 
 from .collocation import input_bounds
-from .problem import OcpProblem
+from .problem import FreeTime, OcpProblem
 from .solution import Solution
 
 BOUND_TOLERANCE = 1e-3
@@ -47,6 +48,11 @@ reports no progress: it is then at the simulations' noise (rtol 1e-10)."""
 
 WINDOW_SHARE = 0.02
 """A switch window may span at most this share of the final time."""
+
+SHOT_CACHE = 32
+"""Simulations a shooting keeps, the most recent: SLSQP asks for the cost, the constraints and their finite
+differences at the same few points in turn, and a dense trajectory at ``rtol`` 1e-10 holds megabytes (an unbounded
+cache filled the machine's memory on a maximisation that took hundreds of steps)."""
 
 NOISE_SHARE = 0.25
 """A short window (at most :data:`WINDOW_SHARE` of ``T``) between two arcs at the same bound, or before the first or
@@ -236,7 +242,7 @@ def shoot_switches(
     scale = solution.t_final
     started = time.perf_counter()
     runs = [0]
-    cache: dict[bytes, tuple[Trajectory | None, float]] = {}
+    cache: OrderedDict[bytes, tuple[Trajectory | None, float]] = OrderedDict()
 
     def unpack(z: np.ndarray) -> tuple[list[np.ndarray], float]:
         T = float(z[-1]) if free else float(problem.final_time)
@@ -248,7 +254,11 @@ def shoot_switches(
 
     def run(zs: np.ndarray) -> tuple[Trajectory | None, float]:
         key = zs.tobytes()
-        if key not in cache:
+        if key in cache:
+            cache.move_to_end(key)
+        else:
+            while len(cache) >= SHOT_CACHE:
+                cache.popitem(last=False)
             z = zs * scale
             parts, T = unpack(z)
             breakpoints = [np.concatenate([[0.0], s, [T]]) for s in parts]
@@ -322,7 +332,12 @@ def shoot_switches(
         if problem.terminal:
             constraints.append({"type": "eq", "fun": terminal})
         res = minimize(
-            cost, z0 / scale, method="SLSQP", constraints=constraints, options={"ftol": 1e-10, "maxiter": 100}
+            cost,
+            z0 / scale,
+            method="SLSQP",
+            bounds=_bounds(problem, z0.size, scale),
+            constraints=constraints,
+            options={"ftol": 1e-10, "maxiter": 100},
         )
     z = np.asarray(res.x) * scale
     traj, T = run(np.asarray(res.x))
@@ -348,3 +363,14 @@ def shoot_switches(
         mesh_switches=tuple(b.switches for b in structure),
         mesh_t_final=solution.t_final,
     )
+
+
+def _bounds(problem: OcpProblem, size: int, scale: float) -> list[tuple[float, float]]:
+    """SLSQP's bounds on the scaled unknowns: every switch within ``[0, T_max]`` and a free ``T`` within the
+    problem's own bounds. Without them a step of the optimiser can ask for a simulation thousands of seconds long
+    (measured: a maximisation of ``Ft(t_f)`` stepped to ``T`` = 3267 s, a trajectory of 4 million points)."""
+    if problem.free_time:
+        assert isinstance(problem.final_time, FreeTime)
+        lower, upper = problem.final_time.lower, problem.final_time.upper
+        return [(0.0, upper / scale)] * (size - 1) + [(lower / scale, upper / scale)]
+    return [(0.0, float(problem.final_time) / scale)] * size

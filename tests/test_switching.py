@@ -176,3 +176,26 @@ def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
         assert abs(in_sweep["final_time"] - after_resume["final_time"]) > 1e-6  # the mesh optima differ
         assert after_resume["exact_final_time"] == pytest.approx(in_sweep["exact_final_time"], rel=1e-6)
         assert in_sweep["exact_final_time"] == pytest.approx(exact, abs=1e-7)
+
+
+@pytest.mark.slow
+def test_a_maximisation_by_shooting_stays_within_the_final_time_bounds():
+    # the minimal model's timed max-force peak re-shot for the untimed maximum of Ft(t_f) - 1 N/s * t_f: without
+    # SLSQP's bounds a step asked for t_f = 3267 s (4 million trajectory points, the machine's memory); with them the
+    # shooting ends inside the problem's 0.05-1 s, at about the mesh's maximum (5481.9 N in docs/, measured 5482.0 N)
+    from dataclasses import replace
+
+    from dynamics import KneeParameters
+    from problems.max_force import solve_max_force
+    from problems.registry import get_problem
+    from problems.settings import ProblemSettings
+
+    problem = get_problem("max-force").build("minimal", KneeParameters(), "peak", None, ProblemSettings())
+    best = solve_max_force(problem, CollocationOptions(ipopt=IpoptSettings(print_level=0))).best
+    untimed = replace(best.problem, objective=problem.objective, terminal={})
+    exact = shoot_switches(best, untimed)
+    assert exact is not None
+    assert problem.final_time.lower <= exact.t_final <= problem.final_time.upper
+    assert all(0.0 < s < exact.t_final for b in exact.inputs for s in b.switches)
+    peak = exact.objective + exact.t_final  # the objective is Ft(t_f) - 1 N/s * t_f
+    assert abs(peak - 5481.9) < 0.01 * 5481.9
