@@ -49,6 +49,11 @@ reports no progress: it is then at the simulations' noise (rtol 1e-10)."""
 WINDOW_SHARE = 0.02
 """A switch window may span at most this share of the final time."""
 
+MAX_SHOT_SIMULATIONS = 250
+"""The simulations an SLSQP shooting may spend before it stops unconverged: converged shootings of the max-force
+timing took 112-167, and an unconverged one of a 1 -> 0 -> 1 -> 0 input went on for 1009 (120 s) inside its
+bounds (docs/decisions.md#exact-maximum-lead)."""
+
 SHOT_CACHE = 32
 """Simulations a shooting keeps, the most recent: SLSQP asks for the cost, the constraints and their finite
 differences at the same few points in turn, and a dense trajectory at ``rtol`` 1e-10 holds megabytes (an unbounded
@@ -243,6 +248,8 @@ def shoot_switches(
     started = time.perf_counter()
     runs = [0]
     cache: OrderedDict[bytes, tuple[Trajectory | None, float]] = OrderedDict()
+    bounds = problem.final_time if isinstance(problem.final_time, FreeTime) else None
+    lowest_T, highest_T = (bounds.lower, bounds.upper) if bounds is not None else (0.0, math.inf)
 
     def unpack(z: np.ndarray) -> tuple[list[np.ndarray], float]:
         T = float(z[-1]) if free else float(problem.final_time)
@@ -262,8 +269,10 @@ def shoot_switches(
             z = zs * scale
             parts, T = unpack(z)
             breakpoints = [np.concatenate([[0.0], s, [T]]) for s in parts]
-            if not all(np.all(np.diff(t) > 0.0) for t in breakpoints):
-                # switches out of order or outside (0, T): no such control (SLSQP's order constraints keep it away)
+            if not all(np.all(np.diff(t) > 0.0) for t in breakpoints) or not lowest_T <= T <= highest_T:
+                # switches out of order or outside (0, T), or T outside the problem's range: no such control (SLSQP's
+                # order constraints keep it away; a step of a maximisation once asked for T = 3267 s, a trajectory of
+                # 4 million points that filled the memory)
                 cache[key] = (None, T)
                 return cache[key]
             runs[0] += 1
@@ -331,6 +340,11 @@ def shoot_switches(
         constraints = [{"type": "ineq", "fun": path}]
         if problem.terminal:
             constraints.append({"type": "eq", "fun": terminal})
+
+        def spent(_: Any) -> None:
+            if runs[0] >= MAX_SHOT_SIMULATIONS:
+                raise StopIteration  # SciPy returns the current iterate, unconverged
+
         res = minimize(
             cost,
             z0 / scale,
@@ -338,7 +352,10 @@ def shoot_switches(
             bounds=_bounds(problem, z0.size, scale),
             constraints=constraints,
             options={"ftol": 1e-10, "maxiter": 100},
+            callback=spent,
         )
+        if runs[0] >= MAX_SHOT_SIMULATIONS and not res.success:
+            res.message = f"stopped after {runs[0]} simulations, its budget, before converging"
     z = np.asarray(res.x) * scale
     traj, T = run(np.asarray(res.x))
     parts, _ = unpack(z)
@@ -367,10 +384,8 @@ def shoot_switches(
 
 def _bounds(problem: OcpProblem, size: int, scale: float) -> list[tuple[float, float]]:
     """SLSQP's bounds on the scaled unknowns: every switch within ``[0, T_max]`` and a free ``T`` within the
-    problem's own bounds. Without them a step of the optimiser can ask for a simulation thousands of seconds long
-    (measured: a maximisation of ``Ft(t_f)`` stepped to ``T`` = 3267 s, a trajectory of 4 million points)."""
-    if problem.free_time:
-        assert isinstance(problem.final_time, FreeTime)
+    problem's own range, so that no step asks for a simulation far outside it."""
+    if isinstance(problem.final_time, FreeTime):
         lower, upper = problem.final_time.lower, problem.final_time.upper
         return [(0.0, upper / scale)] * (size - 1) + [(lower / scale, upper / scale)]
     return [(0.0, float(problem.final_time) / scale)] * size

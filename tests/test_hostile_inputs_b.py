@@ -24,6 +24,7 @@ from ocp import CollocationOptions, IpoptSettings, Solution, SolutionFileError, 
 from ocp.collocation import _sparse
 from ocp.options import MAX_INTERVALS
 from ocp.schemes import LGR, HermiteSimpson, Trapezoidal
+from ocp.switching import MAX_SHOT_SIMULATIONS
 from problems.cli import main
 from problems.min_time import min_time_extension
 
@@ -73,8 +74,8 @@ def saved(solution: Solution, tmp_path: Path) -> Path:
 @pytest.mark.slow
 def test_item5_a_solve_whose_replay_misses_the_target_is_uncertified(capsys, tmp_path):
     # issue 17 item 5: Mm = 1e-9 "Solve_Succeeded", its replay ends 0.041 rad from extension at -0.57 rad/s. Slow: 723
-    # iterations, then the exact-switching shooting of its 1 -> 0 -> 1 -> 0 input (about 25 s, not converged;
-    # docs/decisions.md#certification-report)
+    # iterations, then the exact-switching shooting of its 1 -> 0 -> 1 -> 0 input, which does not converge and stops
+    # at its budget of ocp.switching.MAX_SHOT_SIMULATIONS (about 35 s; docs/decisions.md#certification-report)
     js = tmp_path / "mm.json"
     code, out, err = _cli(
         capsys, "solve", "min-time", "--model", "complete", "--set", "Mm=1e-9", "--quiet", "--json", str(js)
@@ -84,6 +85,9 @@ def test_item5_a_solve_whose_replay_misses_the_target_is_uncertified(capsys, tmp
     summary = json.loads(js.read_text())
     assert summary["certified"] is False and "phi(T)" in summary["certification"]
     assert summary["replay"]["final_angle"] > 1e-2
+    shot = summary["switching"]
+    assert not shot["success"] and "its budget" in shot["message"]
+    assert MAX_SHOT_SIMULATIONS <= shot["simulations"] < MAX_SHOT_SIMULATIONS + 20  # checked once per SLSQP step
 
 
 def test_item5_a_default_optimum_is_certified(capsys, tmp_path):
