@@ -29,7 +29,7 @@ from typing import Any
 
 from dynamics import KneeParameters
 from ocp import CollocationOptions, IpoptSettings, SolveFailed, solve
-from ocp.atomic import write_atomic
+from ocp.atomic import write_text_atomic
 from problems.min_time import BrakeGuess
 from problems.registry import get_problem
 from problems.settings import ProblemSettings
@@ -108,9 +108,8 @@ def main() -> None:
         ]
         print("\n".join(block), flush=True)
         lines += block
-    text = ("\n".join(lines) + "\n").encode()
-    write_atomic(args.out, lambda handle: handle.write(text))
-    print(f"wrote {args.out}")
+    written = write_text_atomic(args.out, "\n".join(lines) + "\n")
+    print(f"wrote {written}")
 
 
 if __name__ == "__main__":

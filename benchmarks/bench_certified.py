@@ -27,7 +27,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 
-from ocp.atomic import write_atomic
+from ocp.atomic import write_text_atomic
 
 MODELS = ("complete", "simplified-complete", "reduced", "minimal")
 PROBLEMS = ("min-time", "max-force")
@@ -107,9 +107,8 @@ def main() -> None:
             print(line, flush=True)
             lines.append(line)
     lines.append(f"load average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    text = ("\n".join(lines) + "\n").encode()
-    write_atomic(out, lambda handle: handle.write(text))
-    print(f"wrote {out}")
+    written = write_text_atomic(out, "\n".join(lines) + "\n")
+    print(f"wrote {written}")
 
 
 if __name__ == "__main__":

@@ -54,7 +54,7 @@ import numpy as np
 
 from dynamics import KneeParameters, PiecewiseConstant, ode_function, simulate
 from ocp import LGR, CollocationOptions, IpoptSettings, OcpProblem, SolveFailed, solve
-from ocp.atomic import write_atomic
+from ocp.atomic import write_text_atomic
 from ocp.collocation import Transcription, transcribe
 from ocp.replay import DEFAULTS as REPLAY_DEFAULTS
 from ocp.solve import mesh_layout
@@ -377,9 +377,8 @@ def main() -> None:
         ]
         print("\n".join(block), flush=True)
         lines += block
-    text = ("\n".join(lines) + "\n").encode()
-    write_atomic(args.out, lambda handle: handle.write(text))
-    print(f"wrote {args.out}")
+    written = write_text_atomic(args.out, "\n".join(lines) + "\n")
+    print(f"wrote {written}")
 
 
 if __name__ == "__main__":
