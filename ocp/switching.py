@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -167,7 +167,8 @@ class ExactSwitching:
     """The bang-bang optimum on the exact model: each input's arc values and switch times [s], the final time
     [s], the objective, the terminal miss (state: exact value − target), the smallest limit state on the path,
     whether SLSQP converged (``success``, ``message``), the simulations it took and the seconds. ``mesh_switches``
-    and ``mesh_t_final`` are the collocation solution's estimates it started from."""
+    and ``mesh_t_final`` are the collocation solution's estimates it started from; ``finals`` the quantities the
+    objective reads, at the final time of the exact trajectory (e.g. ``{"Ft": ...}`` for a maximised ``Ft(T)``)."""
 
     inputs: tuple[BangBang, ...]
     t_final: float
@@ -180,6 +181,7 @@ class ExactSwitching:
     seconds: float
     mesh_switches: tuple[tuple[float, ...], ...]
     mesh_t_final: float
+    finals: dict[str, float] = field(default_factory=dict)
 
     @property
     def switch_times(self) -> dict[str, tuple[float, ...]]:
@@ -198,6 +200,7 @@ class ExactSwitching:
             "simulations": self.simulations,
             "seconds": self.seconds,
             "mesh_switch_times": {b.name: list(s) for b, s in zip(self.inputs, self.mesh_switches, strict=True)},
+            "finals": self.finals,
             "mesh_t_final": self.mesh_t_final,
         }
 
@@ -363,10 +366,12 @@ def shoot_switches(
     if traj is None:
         miss = {n: math.nan for n in problem.terminal}
         value, min_limit = math.nan, math.nan
+        finals = {n: math.nan for n in objective.quantities()}
     else:
         miss = {n: float(traj.value_at(n, T) - v) for n, v in problem.terminal.items()}
         value = float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
         min_limit = traj.extremum(limit, "min")[0] if limit is not None else math.nan
+        finals = {n: float(traj.value_at(n, T)) for n in objective.quantities()}
     return ExactSwitching(
         inputs=exact,
         t_final=T,
@@ -379,6 +384,7 @@ def shoot_switches(
         seconds=time.perf_counter() - started,
         mesh_switches=tuple(b.switches for b in structure),
         mesh_t_final=solution.t_final,
+        finals=finals,
     )
 
 

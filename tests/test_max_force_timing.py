@@ -212,3 +212,35 @@ def test_simplified_complete_timed_peak_certifies() -> None:
     assert result.certified, result.reason
     assert result.solution.t_final == pytest.approx(0.4151, abs=1e-3)
     assert float(result.solution.output("Ft", np.array([result.solution.t_final]))[0]) >= 0.99 * 2529.0
+
+
+@pytest.mark.slow
+def test_the_cli_reports_the_exact_maximum_of_the_problem_as_posed(tmp_path, capsys):
+    # the timed peak is 0.995 of the mesh's maximum (5454.5 N at N = 100); the exact model's maximum of
+    # Ft(t_f) - 1 N/s * t_f, shot from its rise-fall-rise switching, is 5482.007 N at t_f = 0.4778 s from every
+    # countermovement start, within 7e-4 N of each other (docs/decisions.md#exact-maximum), and above the mesh's
+    # maximum (5481.9 N) because the mesh's smoothing and intervals lose a little force
+    import json
+
+    from problems.cli import main
+
+    out = tmp_path / "mf.json"
+    assert main(["solve", "max-force", "--model", "minimal", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    record = json.loads(out.read_text())
+    optimum = record["exact_optimum"]
+    assert optimum["objective_description"] == "maximise Ft(T) - 1*T"
+    assert abs(optimum["finals"]["Ft"] - 5482.007) < 0.01
+    assert abs(optimum["t_final"] - 0.4778) < 1e-3
+    assert optimum["finals"]["Ft"] > record["peak_tendon_force"] / 0.995  # above the timed answer's maximum
+    assert optimum["min_limit_state"] > -1e-7  # no hyperextension on the exact model
+    assert "exact optimum of the problem as posed" in printed and "Ft = 5482.0" in printed
+    assert "exact_optimum" not in json.loads(_min_time_record(tmp_path))  # settling did not replace min-time
+
+
+def _min_time_record(tmp_path):
+    from problems.cli import main
+
+    out = tmp_path / "mt.json"
+    main(["solve", "min-time", "--model", "minimal", "--quiet", "--json", str(out)])
+    return out.read_text()

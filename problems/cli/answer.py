@@ -293,6 +293,25 @@ def switching_lines(switching: ExactSwitching | None) -> list[str]:
     ]
 
 
+def exact_optimum_lines(optimum: ExactSwitching | None, posed: str, units: dict[str, str]) -> list[str]:
+    """The exact model's optimum of the problem as posed (``posed``: its objective in words), shot from the settled
+    answer's switching, when settling replaced the problem (the max-force peak's timing)."""
+    if optimum is None:
+        return []
+    finals = ", ".join(f"{n} = {v:.7g} {units.get(n, '')}".rstrip() for n, v in optimum.finals.items())
+    arcs = "; ".join(
+        f"{b.name} {' -> '.join(f'{v:g}' for v in b.values)} at {', '.join(f'{t:.6f}' for t in b.switches)} s"
+        for b in optimum.inputs
+        if b.switches
+    )
+    status = "" if optimum.success else f"; NOT converged: {optimum.message}"
+    return [
+        f"exact optimum of the problem as posed ({posed}; shooting on the exact model): {finals} at "
+        f"t_f = {optimum.t_final:.6f} s, {arcs}{status}",
+        "  note: the answer above is timed; this is the optimum itself, which does not depend on the mesh or the start",
+    ]
+
+
 def _value(v: float, unit: str) -> str:
     return f"{v:.5g} {unit}"
 

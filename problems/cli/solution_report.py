@@ -25,6 +25,7 @@ from .answer import (
     answer_line,
     dip_warning,
     eccentric_note,
+    exact_optimum_lines,
     graded_note,
     idle_note,
     refinement_lines,
@@ -42,6 +43,7 @@ def finish(
     multistart: MultiStartResult | None = None,
     refinement: Refinement | None = None,
     switching: ExactSwitching | None = None,
+    exact_optimum: tuple[ExactSwitching, str] | None = None,
 ) -> int:
     """Replay ``solution``, print its report, and write ``--save``, ``--json``, ``--sto`` and ``--plot`` when asked.
 
@@ -55,7 +57,8 @@ def finish(
     ``certified: false`` and the misses, and the exit status is 1; the files asked for are still written, for
     inspection (docs/decisions.md#hostile-inputs). A ``refinement`` (``solve --refine``) that does not meet its
     accuracy makes the optimum uncertified too; ``switching`` (a bang-bang optimum's exact switch times) is reported
-    beside the mesh's answer."""
+    beside the mesh's answer, and ``exact_optimum`` (the exact optimum of the problem as posed, and its objective in
+    words) when settling replaced the problem."""
     report = replay(solution)
     summary = solution_summary(solution, report)
     misses = certify(report, solution.problem.terminal)
@@ -65,13 +68,18 @@ def finish(
             misses.append(f"misses the accuracy asked for: {refinement.reason}")
     if switching is not None:
         summary["switching"] = switching.describe()
+    optimum, posed = exact_optimum if exact_optimum is not None else (None, "")
+    if optimum is not None:
+        summary["exact_optimum"] = {"objective_description": posed, **optimum.describe()}
     summary["certified"] = not misses
     summary["certification"] = "; ".join(misses) if misses else "the replay meets the terminal conditions"
     if extra:
         summary.update(extra)
     quiet = bool(getattr(args, "quiet", False))
     lines = _body(args, solution, summary, multistart)
-    lines += [f"  {line}" for line in refinement_lines(refinement) + switching_lines(switching)]
+    units = {n: solution.model.unit(n) for n in (optimum.finals if optimum is not None else {})}
+    found = refinement_lines(refinement) + switching_lines(switching) + exact_optimum_lines(optimum, posed, units)
+    lines += [f"  {line}" for line in found]
     warnings = _warnings(solution, summary)
     print(answer_line(solution, summary))
     if not quiet:

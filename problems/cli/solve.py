@@ -168,6 +168,7 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
                 multistart = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
                 solution = multistart.best
                 extra = {"multistart": report_multistart(multistart), **extra}
+            posed = problem
             if entry.settle is not None:
                 problem, solution = entry.settle(problem, solution, options)
             if args.refine:
@@ -178,7 +179,12 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     except ValueError as exc:
         raise CliError(str(exc)) from None
     switching = None if args.no_exact_switching else shoot_switches(solution, problem)
-    return finish(args, solution, extra, multistart=multistart, refinement=refinement, switching=switching)
+    # settling replaced the problem (the peak's timing): also shoot the optimum of the problem as posed
+    optimum = None if args.no_exact_switching or problem is posed else shoot_switches(solution, posed)
+    exact = (optimum, posed.objective.describe()) if optimum is not None else None
+    return finish(
+        args, solution, extra, multistart=multistart, refinement=refinement, switching=switching, exact_optimum=exact
+    )
 
 
 def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:
