@@ -54,6 +54,10 @@ MAX_SHOT_SIMULATIONS = 250
 timing took 112-167, and an unconverged one of a 1 -> 0 -> 1 -> 0 input went on for 1009 (120 s) inside its
 bounds (docs/decisions.md#exact-maximum-lead)."""
 
+FEASIBLE_TERMINAL = 1e-6
+"""How far (in its scale) a terminal condition may miss for a simulated point to count as feasible, when an
+unconverged SLSQP shooting reports the best feasible point it simulated rather than where it stopped."""
+
 SHOT_CACHE = 32
 """Simulations a shooting keeps, the most recent: SLSQP asks for the cost, the constraints and their finite
 differences at the same few points in turn, and a dense trajectory at ``rtol`` 1e-10 holds megabytes (an unbounded
@@ -305,11 +309,22 @@ def shoot_switches(
     sign = -1.0 if objective.maximize else 1.0
     value_scale = abs(solution.objective) or 1.0
 
+    best: dict[str, Any] = {"z": None, "cost": math.inf}  # the feasible point of lowest cost simulated so far
+
     def cost(zs: np.ndarray) -> float:
         traj, T = run(zs)
         if traj is None:
             return 1e6
-        return sign * float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))) / value_scale
+        value = sign * float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))) / value_scale
+        if value < best["cost"] and feasible(zs):
+            best.update(z=np.array(zs, dtype=float), cost=value)
+        return value
+
+    def feasible(zs: np.ndarray) -> bool:
+        """Above the limit state (within HYPEREXTENSION) and on the terminal conditions (FEASIBLE_TERMINAL)."""
+        lowest = float(path(zs)[0]) * (model.scale(limit) if limit is not None else 1.0)
+        misses = terminal(zs) if problem.terminal else np.zeros(1)
+        return lowest >= -HYPEREXTENSION and float(np.max(np.abs(misses))) <= FEASIBLE_TERMINAL
 
     def terminal(zs: np.ndarray) -> np.ndarray:
         traj, T = run(zs)
@@ -359,6 +374,13 @@ def shoot_switches(
         )
         if runs[0] >= MAX_SHOT_SIMULATIONS and not res.success:
             res.message = f"stopped after {runs[0]} simulations, its budget, before converging"
+        if not res.success:
+            # an unconverged SLSQP ends where it stopped, which may be worse than a point it simulated on the way:
+            # report the best feasible point instead (the stopped iterate of one budget-limited maximisation held
+            # 56 N where the search had passed 5482 N)
+            if best["z"] is not None and best["cost"] < cost(np.asarray(res.x)):
+                res.x = best["z"]
+                res.message = f"{res.message}; the best feasible point it simulated is reported"
     z = np.asarray(res.x) * scale
     traj, T = run(np.asarray(res.x))
     parts, _ = unpack(z)

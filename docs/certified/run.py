@@ -78,6 +78,8 @@ CERTIFIED_COLUMNS = (
     "exact_final_time",
     "exact_miss_phi",
     "exact_miss_phi_dot",
+    "exact_maximum",
+    "exact_maximum_converged",
     "rounds",
     "round_nodes",
     "round_worst_interval",
@@ -229,6 +231,9 @@ def certify(problem: str, model: str) -> dict[str, Any]:
         iterations=s["iterations"],
         reason="" if s["certified"] else s["certification"],
     )
+    optimum = s.get("exact_optimum")  # the max-force peak: its maximum shot on the exact model
+    if optimum and "Ft" in optimum["finals"]:
+        row.update(exact_maximum=_num(optimum["finals"]["Ft"]), exact_maximum_converged=bool(optimum["success"]))
     exact = s.get("switching")
     if exact and exact["success"]:
         row.update(
