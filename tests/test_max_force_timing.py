@@ -244,3 +244,18 @@ def _min_time_record(tmp_path):
     out = tmp_path / "mt.json"
     main(["solve", "min-time", "--model", "minimal", "--quiet", "--json", str(out)])
     return out.read_text()
+
+
+@pytest.mark.slow
+def test_an_unconverged_maximisation_reports_the_best_point_it_simulated(tmp_path):
+    # from the refined minimal optimum the shooting spends its 250-simulation budget; where SLSQP stopped, Ft was
+    # 56 N, while it had simulated the 5482.0 N maximum on the way (docs/decisions.md#exact-maximum)
+    import json
+
+    from problems.cli import main
+
+    out = tmp_path / "mf.json"
+    assert main(["solve", "max-force", "--model", "minimal", "--refine", "--quiet", "--json", str(out)]) == 0
+    optimum = json.loads(out.read_text())["exact_optimum"]
+    assert abs(optimum["finals"]["Ft"] - 5482.007) < 0.01
+    assert optimum["success"] or "the best feasible point it simulated is reported" in optimum["message"]
