@@ -115,7 +115,8 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--no-exact-switching",
         action="store_true",
-        help="skip the shooting on the exact model that places a bang-bang optimum's switch times exactly",
+        help="skip the shootings on the exact model: a bang-bang optimum's exact switch times and, for the timed "
+        "max-force peak, the exact maximum",
     )
 
 
