@@ -255,8 +255,7 @@ def shoot_switches(
     started = time.perf_counter()
     runs = [0]
     cache: OrderedDict[bytes, tuple[Trajectory | None, float]] = OrderedDict()
-    bounds = problem.final_time if isinstance(problem.final_time, FreeTime) else None
-    lowest_T, highest_T = (bounds.lower, bounds.upper) if bounds is not None else (0.0, math.inf)
+    lowest_T, highest_T = _time_range(problem)
 
     def unpack(z: np.ndarray) -> tuple[list[np.ndarray], float]:
         T = float(z[-1]) if free else float(problem.final_time)
@@ -367,7 +366,8 @@ def shoot_switches(
             cost,
             z0 / scale,
             method="SLSQP",
-            bounds=_bounds(problem, z0.size, scale),
+            bounds=[(0.0, highest_T / scale)] * (z0.size - int(free))  # the switches, then a free T
+            + [(lowest_T / scale, highest_T / scale)] * int(free),
             constraints=constraints,
             options={"ftol": 1e-10, "maxiter": 100},
             callback=spent,
@@ -410,10 +410,10 @@ def shoot_switches(
     )
 
 
-def _bounds(problem: OcpProblem, size: int, scale: float) -> list[tuple[float, float]]:
-    """SLSQP's bounds on the scaled unknowns: every switch within ``[0, T_max]`` and a free ``T`` within the
-    problem's own range, so that no step asks for a simulation far outside it."""
+def _time_range(problem: OcpProblem) -> tuple[float, float]:
+    """The final times [s] a shooting may try: a free ``T``'s bounds, or the fixed ``T`` itself. SLSQP's unknowns are
+    bounded by it (every switch within ``[0, T_max]``), and a point outside it is not simulated, so that no step asks
+    for a simulation far outside the problem (docs/decisions.md#exact-maximum-lead)."""
     if isinstance(problem.final_time, FreeTime):
-        lower, upper = problem.final_time.lower, problem.final_time.upper
-        return [(0.0, upper / scale)] * (size - 1) + [(lower / scale, upper / scale)]
-    return [(0.0, float(problem.final_time) / scale)] * size
+        return problem.final_time.lower, problem.final_time.upper
+    return float(problem.final_time), float(problem.final_time)
