@@ -306,7 +306,7 @@ def shoot_switches(
 
     objective = problem.objective
     sign = -1.0 if objective.maximize else 1.0
-    value_scale = abs(solution.objective) or 1.0
+    value_scale = _value_scale(problem, solution, run(z0 / scale))
 
     best: dict[str, Any] = {"z": None, "cost": math.inf}  # the feasible point of lowest cost simulated so far
 
@@ -408,6 +408,19 @@ def shoot_switches(
         mesh_t_final=solution.t_final,
         finals=finals,
     )
+
+
+def _value_scale(problem: OcpProblem, solution: Solution, start: tuple[Trajectory | None, float]) -> float:
+    """What the shooting's cost is divided by: the objective's magnitude at the starting point on the exact model
+    (else the collocation optimum's). SLSQP's ``ftol`` is absolute on that cost, so it must be of order 1: divided by
+    a timing problem's objective (``T`` ≈ 0.46 s) a 5482 N maximum cost 1.2e4, ``ftol`` asked for 1e-14 relative,
+    below the simulations' noise, and SLSQP never converged (docs/decisions.md#shooting-scale)."""
+    traj, T = start
+    if traj is not None:
+        value = abs(float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))))
+        if value > 0.0:
+            return value
+    return abs(solution.objective) or 1.0
 
 
 def _time_range(problem: OcpProblem) -> tuple[float, float]:

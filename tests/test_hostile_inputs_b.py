@@ -74,8 +74,9 @@ def saved(solution: Solution, tmp_path: Path) -> Path:
 @pytest.mark.slow
 def test_item5_a_solve_whose_replay_misses_the_target_is_uncertified(capsys, tmp_path):
     # issue 17 item 5: Mm = 1e-9 "Solve_Succeeded", its replay ends 0.041 rad from extension at -0.57 rad/s. Slow: 723
-    # iterations, then the exact-switching shooting of its 1 -> 0 -> 1 -> 0 input, which does not converge and stops
-    # at its budget of ocp.switching.MAX_SHOT_SIMULATIONS (about 35 s; docs/decisions.md#certification-report)
+    # iterations, then the exact-switching shooting of its 1 -> 0 -> 1 -> 0 input, which does not converge (SLSQP
+    # stops on a singular subproblem; at the latest at its budget of ocp.switching.MAX_SHOT_SIMULATIONS, about 35 s;
+    # docs/decisions.md#certification-report)
     js = tmp_path / "mm.json"
     code, out, err = _cli(
         capsys, "solve", "min-time", "--model", "complete", "--set", "Mm=1e-9", "--quiet", "--json", str(js)
@@ -86,8 +87,8 @@ def test_item5_a_solve_whose_replay_misses_the_target_is_uncertified(capsys, tmp
     assert summary["certified"] is False and "phi(T)" in summary["certification"]
     assert summary["replay"]["final_angle"] > 1e-2
     shot = summary["switching"]
-    assert not shot["success"] and "its budget" in shot["message"]
-    assert MAX_SHOT_SIMULATIONS <= shot["simulations"] < MAX_SHOT_SIMULATIONS + 20  # checked once per SLSQP step
+    assert not shot["success"] and shot["message"]
+    assert shot["simulations"] < MAX_SHOT_SIMULATIONS + 20  # the budget is checked once per SLSQP step
 
 
 def test_item5_a_default_optimum_is_certified(capsys, tmp_path):

@@ -178,11 +178,10 @@ def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
         assert in_sweep["exact_final_time"] == pytest.approx(exact, abs=1e-7)
 
 
-@pytest.mark.slow
-def test_a_maximisation_by_shooting_stays_within_the_final_time_bounds():
-    # the minimal model's timed max-force peak re-shot for the untimed maximum of Ft(t_f) - 1 N/s * t_f: without
-    # SLSQP's bounds a step asked for t_f = 3267 s (4 million trajectory points, the machine's memory); with them the
-    # shooting ends inside the problem's 0.05-1 s, at about the mesh's maximum (5481.9 N in docs/, measured 5482.0 N)
+@pytest.fixture(scope="module")
+def minimal_peak():
+    """The minimal model's timed max-force peak (the multi-start's best) and the untimed problem as posed, whose
+    objective is ``Ft(t_f) - 1 N/s * t_f``: a maximisation with a free final time, shot by SLSQP."""
     from dataclasses import replace
 
     from dynamics import KneeParameters
@@ -192,10 +191,50 @@ def test_a_maximisation_by_shooting_stays_within_the_final_time_bounds():
 
     problem = get_problem("max-force").build("minimal", KneeParameters(), "peak", None, ProblemSettings())
     best = solve_max_force(problem, CollocationOptions(ipopt=IpoptSettings(print_level=0))).best
-    untimed = replace(best.problem, objective=problem.objective, terminal={})
+    return best, replace(best.problem, objective=problem.objective, terminal={})
+
+
+@pytest.mark.slow
+def test_a_maximisation_by_shooting_stays_within_the_final_time_bounds(minimal_peak):
+    # the minimal model's timed max-force peak re-shot for the untimed maximum of Ft(t_f) - 1 N/s * t_f: without
+    # SLSQP's bounds a step asked for t_f = 3267 s (4 million trajectory points, the machine's memory); with them the
+    # shooting ends inside the problem's 0.05-1 s, at about the mesh's maximum (5481.9 N in docs/, measured 5482.0 N)
+    best, untimed = minimal_peak
     exact = shoot_switches(best, untimed)
     assert exact is not None
-    assert problem.final_time.lower <= exact.t_final <= problem.final_time.upper
+    assert untimed.final_time.lower <= exact.t_final <= untimed.final_time.upper
     assert all(0.0 < s < exact.t_final for b in exact.inputs for s in b.switches)
     peak = exact.objective + exact.t_final  # the objective is Ft(t_f) - 1 N/s * t_f
     assert abs(peak - 5481.9) < 0.01 * 5481.9
+
+
+@pytest.mark.slow
+def test_a_maximisation_scaled_by_its_own_objective_converges(minimal_peak):
+    # the cost is divided by the objective at the start on the exact model (about 5481 N), not by the timed
+    # solution's objective (its t_f, 0.48 s): with the latter SLSQP's absolute ftol of 1e-10 asked for 1e-14
+    # relative and it spent its whole budget of 250 simulations; scaled, it converges in 38-46 from each of the three
+    # countermovement starts, their Ft within 1.9e-8 relative of each other (docs/decisions.md#shooting-scale)
+    best, untimed = minimal_peak
+    exact = shoot_switches(best, untimed)
+    assert exact is not None and exact.success, exact.message
+    assert exact.simulations < 100
+    assert exact.finals["Ft"] == pytest.approx(5482.0075, abs=1e-3)  # the three starts: 5482.00746-5482.00756 N
+    assert exact.min_limit_state >= -1e-7
+
+
+@pytest.mark.slow
+def test_a_shooting_that_spends_its_budget_says_so_and_reports_its_best_feasible_point(minimal_peak, monkeypatch):
+    # a budget of 12 simulations stops SLSQP early: the result is unconverged, says why, and is the best feasible
+    # point it simulated (never worse than the start, which is feasible), not wherever the search stopped
+    import ocp.switching as switching
+
+    best, untimed = minimal_peak
+    full = shoot_switches(best, untimed)
+    monkeypatch.setattr(switching, "MAX_SHOT_SIMULATIONS", 12)
+    stopped = shoot_switches(best, untimed)
+    assert stopped is not None and full is not None
+    assert not stopped.success and "its budget" in stopped.message
+    assert 12 <= stopped.simulations < 12 + 20  # the budget is checked once per SLSQP step
+    assert stopped.min_limit_state >= -switching.HYPEREXTENSION
+    start = best.output("Ft", np.array([best.t_final]))[0] - best.t_final  # the start's objective, on the mesh
+    assert start - 1.0 < stopped.objective <= full.objective + 1e-6 * abs(full.objective)
