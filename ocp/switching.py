@@ -47,7 +47,12 @@ ROOT_TOLERANCE = 1e-9
 reports no progress: it is then at the simulations' noise (rtol 1e-10)."""
 
 WINDOW_SHARE = 0.02
-"""A switch window may span at most this share of the final time."""
+"""A switch window may span at most this share of the final time, or :data:`WINDOW_INTERVALS` intervals if longer."""
+
+WINDOW_INTERVALS = 3
+"""A switch window of this many intervals is always short enough: a switch smoothed by the mesh leaves intermediate
+values on the intervals beside it, the last one within a few thousandths of the bound (the minimal model's untimed
+max-force optima in a Bm sweep: 0.34, 0.966, 0.998 over three 6.9 ms intervals, 21 ms against 2 % of its 0.58 s)."""
 
 MAX_SHOT_SIMULATIONS = 250
 """The simulations an SLSQP shooting may spend before it stops unconverged: converged shootings of the max-force
@@ -122,7 +127,7 @@ def _one_input(
         if a == b:
             return None
         t0, t1 = nodes[end + 1], nodes[start]
-        if t1 - t0 > WINDOW_SHARE * solution.t_final:
+        if t1 - t0 > WINDOW_SHARE * solution.t_final and start - end - 1 > WINDOW_INTERVALS:
             return None
         va, vb = (lo, hi)[a], (lo, hi)[b]
         h = np.diff(nodes)[end + 1 : start]
@@ -172,7 +177,8 @@ class ExactSwitching:
     [s], the objective, the terminal miss (state: exact value − target), the smallest limit state on the path,
     whether SLSQP converged (``success``, ``message``), the simulations it took and the seconds. ``mesh_switches``
     and ``mesh_t_final`` are the collocation solution's estimates it started from; ``finals`` the quantities the
-    objective reads, at the final time of the exact trajectory (e.g. ``{"Ft": ...}`` for a maximised ``Ft(T)``)."""
+    objective reads, at the final time of the exact trajectory (e.g. ``{"Ft": ...}`` for a maximised ``Ft(T)``), and
+    ``peaks`` their largest values over it (the peak force of an impulse, whose objective reads ``Ft`` along)."""
 
     inputs: tuple[BangBang, ...]
     t_final: float
@@ -186,6 +192,7 @@ class ExactSwitching:
     mesh_switches: tuple[tuple[float, ...], ...]
     mesh_t_final: float
     finals: dict[str, float] = field(default_factory=dict)
+    peaks: dict[str, float] = field(default_factory=dict)
 
     @property
     def switch_times(self) -> dict[str, tuple[float, ...]]:
@@ -205,6 +212,7 @@ class ExactSwitching:
             "seconds": self.seconds,
             "mesh_switch_times": {b.name: list(s) for b, s in zip(self.inputs, self.mesh_switches, strict=True)},
             "finals": self.finals,
+            "peaks": self.peaks,
             "mesh_t_final": self.mesh_t_final,
         }
 
@@ -389,11 +397,13 @@ def shoot_switches(
         miss = {n: math.nan for n in problem.terminal}
         value, min_limit = math.nan, math.nan
         finals = {n: math.nan for n in objective.quantities()}
+        peaks = dict(finals)
     else:
         miss = {n: float(traj.value_at(n, T) - v) for n, v in problem.terminal.items()}
         value = float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
         min_limit = traj.extremum(limit, "min")[0] if limit is not None else math.nan
         finals = {n: float(traj.value_at(n, T)) for n in objective.quantities()}
+        peaks = {n: float(traj.extremum(n, "max")[0]) for n in objective.quantities()}
     return ExactSwitching(
         inputs=exact,
         t_final=T,
@@ -407,6 +417,7 @@ def shoot_switches(
         mesh_switches=tuple(b.switches for b in structure),
         mesh_t_final=solution.t_final,
         finals=finals,
+        peaks=peaks,
     )
 
 

@@ -135,7 +135,9 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             grading=lambda variant: 10.0 if variant == "extension" else 1.0,
             first_guesses=lambda variant: list(guess_controls(variant)),
             always_multistart=True,
-            headline=Headline("peak_tendon_force", "N", "the peak tendon force", maximize=True),
+            headline=Headline(
+                "peak_tendon_force", "N", "the peak tendon force", maximize=True, exact="exact_peak_tendon_force"
+            ),
             settle=earliest_peak,
         ),
     }

@@ -16,6 +16,7 @@ COLUMN_UNITS = {
     "final_time": "s",
     "exact_final_time": "s",
     "peak_tendon_force": "N",
+    "exact_peak_tendon_force": "N",
     "solve_seconds": "s",
     "wall_seconds": "s",
     "phi_backoff": "rad",
@@ -80,9 +81,9 @@ def solution_summary(solution: Solution, report: ReplayReport | None) -> dict[st
 def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | None, seconds: float) -> dict[str, Any]:
     """One study table row: a flat view of a :func:`solution_summary` with its replay, or the failure ``error``.
 
-    Model, states, status, T, peak Ft, objective, iterations, times, the guard's back-off of ``φ ≥ 0`` and the
-    replay figures (``replay_final_angle`` is ``φ_replay(T)``, ``..._error`` its difference from the optimiser's
-    ``φ(T)``); a failed solve has ``success = False`` and no values, never a number.
+    Model, states, status, T and peak Ft (each also on the exact model), objective, iterations, times, the guard's
+    back-off of ``φ ≥ 0`` and the replay figures (``replay_final_angle`` is ``φ_replay(T)``, ``..._error`` its
+    difference from the optimiser's ``φ(T)``); a failed solve has ``success = False`` and no values, never a number.
     """
     m = get_model(model)
     row: dict[str, Any] = {"model": m.name, "states": m.n_states}
@@ -96,6 +97,7 @@ def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | N
             final_time=None,
             exact_final_time=None,
             peak_tendon_force=None,
+            exact_peak_tendon_force=None,
             objective=None,
             solve_seconds=None,
             wall_seconds=seconds,
@@ -114,6 +116,7 @@ def study_row(model: str, summary: dict[str, Any] | None, error: SolveFailed | N
         final_time=summary["final_time"],
         exact_final_time=_exact_final_time(summary),
         peak_tendon_force=summary["peak_tendon_force"],
+        exact_peak_tendon_force=_exact_peak(summary),
         objective=summary["objective"],
         solve_seconds=summary["solve_seconds"],
         wall_seconds=seconds,
@@ -129,6 +132,14 @@ def _exact_final_time(summary: dict[str, Any]) -> float | None:
     """``T`` of the exact-model shooting of a bang-bang optimum (``summary["switching"]``), if it converged."""
     exact = summary.get("switching")
     return float(exact["t_final"]) if exact and exact["success"] else None
+
+
+def _exact_peak(summary: dict[str, Any]) -> float | None:
+    """The peak ``Ft`` [N] of the exact-model shooting's trajectory, if it converged and its objective reads ``Ft``
+    (max-force): the study's peak force that does not depend on the mesh or the start (docs/decisions.md#study-peak)."""
+    exact = summary.get("switching")
+    peak = (exact.get("peaks") or {}).get("Ft") if exact and exact["success"] else None
+    return float(peak) if peak is not None else None
 
 
 def solution_row(

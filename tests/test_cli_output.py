@@ -331,7 +331,7 @@ def test_convergence_says_what_it_wrote_and_its_table_has_units(capsys, tmp_path
     code, lines, _ = _run(capsys, *args)
     assert code == 0
     assert f"wrote {tmp_path / 'convergence.csv'}" in lines and f"wrote {tmp_path / 'convergence.json'}" in lines
-    assert lines[0].startswith("The extension time T on the minimal model: ")  # the answer leads
+    assert lines[0].startswith("The extension time T (exact model) on the minimal model: ")  # the answer leads
     header = lines[1].split()
     for cell in ("nodes", "final_time", "objective", "solve_seconds", "replay_final_angle_error"):
         assert cell in header

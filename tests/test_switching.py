@@ -52,10 +52,20 @@ def test_noise_near_an_arcs_bound_joins_the_arc(u, switch):
     assert switches == pytest.approx((switch,), abs=1e-12)  # the switch window's integral kept, the noise ignored
 
 
+def test_a_switch_window_of_three_intervals_is_a_switch_however_long():
+    # the minimal model's untimed max-force optimum at Bm = 180 N*s/m: 0 -> 1 over three 6.9 ms intervals at 0.34,
+    # 0.966, 0.998, 21 ms against 2 % of T = 11.6 ms; ocp.switching.WINDOW_INTERVALS
+    u = [0.0] * 22 + [0.34, 0.966, 0.998] + [1.0] * 30 + [0.0] * 29
+    values, switches = _one_input(_mesh(u, h=0.0069), np.array(u), 0.0, 1.0)
+    assert values == (0.0, 1.0, 0.0)
+    # the window keeps its integral: 1 on [t_s, t_25) holds (0.34 + 0.966 + 0.998) * 6.9 ms
+    assert switches[0] == pytest.approx(0.0069 * (25 - (0.34 + 0.966 + 0.998)), abs=1e-12)
+
+
 @pytest.mark.parametrize(
     "u",
     [
-        [1.0] * 50 + [0.5] * 3 + [0.0] * 50,  # a 3 ms window in 103 ms: more than 2 % of T
+        [1.0] * 50 + [0.5] * 4 + [0.0] * 50,  # a 4 ms window in 104 ms: more than 2 % of T and 3 intervals
         [1.0] * 50 + [0.5] + [1.0] * 50,  # a dip between two arcs at the same bound, half-way to the other
         [1.0] * 50 + [0.0] * 2 + [1.0] * 50,  # a short pulse off between two full arcs: not noise
         [0.5] * 100,  # a plateau

@@ -55,6 +55,7 @@ COMPARE_COLUMNS = (
     "final_time",
     "exact_final_time",
     "peak_tendon_force",
+    "exact_peak_tendon_force",
     "objective",
     "iterations",
     "solve_seconds",

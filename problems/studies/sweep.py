@@ -50,6 +50,7 @@ VALUE_COLUMNS = (
     "exact_final_time",
     "objective",
     "peak_tendon_force",
+    "exact_peak_tendon_force",
     "iterations",
     "solve_seconds",
     *REPLAY_COLUMNS,
