@@ -10,6 +10,7 @@ registering it in :data:`SCHEMES`.
 from __future__ import annotations
 
 import abc
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
@@ -37,15 +38,21 @@ def sparse_columns(
 
 
 def lagrange_basis(tau: np.ndarray) -> list[np.poly1d]:
-    """The Lagrange polynomials through the points ``tau``."""
+    """The Lagrange polynomials through the points ``tau`` (built once per set of points: every interpolation of a
+    solution asks for them, and building them took 0.4 s of a 3 s refinement; docs/decisions.md#refine-speed)."""
+    return list(_lagrange_basis(tuple(float(v) for v in np.asarray(tau, dtype=float))))
+
+
+@functools.lru_cache(maxsize=32)
+def _lagrange_basis(tau: tuple[float, ...]) -> tuple[np.poly1d, ...]:
     basis = []
-    for r in range(tau.size):
+    for r in range(len(tau)):
         poly = np.poly1d([1.0])
-        for s in range(tau.size):
+        for s in range(len(tau)):
             if s != r:
                 poly *= np.poly1d([1.0, -tau[s]]) / (tau[r] - tau[s])
         basis.append(poly)
-    return basis
+    return tuple(basis)
 
 
 class Scheme(abc.ABC):
