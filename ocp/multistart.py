@@ -1,11 +1,18 @@
 """Multi-start: solve one problem from several initial guesses and keep the best optimum.
 
 Every attempt is reported (its guess, IPOPT status, iterations, objective), so the spread of local optima is
-visible; failed attempts are kept as failures, never as values.
+visible; failed attempts are kept as failures, never as values. The starts are independent, so ``workers`` processes
+may solve them side by side; the outcomes are taken in the guesses' order, so the best is the same optimum, to the
+last bit, whatever ``workers`` is.
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import multiprocessing
+import os
+import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -44,22 +51,30 @@ class MultiStartResult:
         }
 
 
-def solve_multistart(problem: OcpProblem, options: CollocationOptions | None, guesses: list[Any]) -> MultiStartResult:
-    """Solve from each guess; keep the best converged optimum (in the objective's sense).
+PARENT_POLL_SECONDS = 1.0
+"""How often a worker process checks that the process that started it is still there (and ends if not)."""
+
+
+def solve_multistart(
+    problem: OcpProblem, options: CollocationOptions | None, guesses: list[Any], workers: int = 1
+) -> MultiStartResult:
+    """Solve from each guess, in up to ``workers`` processes; keep the best converged optimum (in the objective's
+    sense; on a tie the earlier guess).
 
     Raises the last :class:`SolveFailed` if no attempt converges.
     """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     attempts: list[Attempt] = []
     best: Solution | None = None
     last_error: SolveFailed | None = None
-    for g in guesses:
+    for g, outcome in zip(guesses, _outcomes(problem, options, guesses, workers), strict=True):
         label = g if isinstance(g, str) else repr(g)
-        try:
-            sol = solve(problem, options, g)
-        except SolveFailed as exc:
-            attempts.append(Attempt(label, exc.status, exc.iterations, None, None))
-            last_error = exc
+        if isinstance(outcome, SolveFailed):
+            attempts.append(Attempt(label, outcome.status, outcome.iterations, None, None))
+            last_error = outcome
             continue
+        sol = outcome
         attempts.append(Attempt(sol.guess, sol.status, sol.iterations, sol.objective, sol.wall_time_s))
         better = best is None or problem.objective.better(sol.objective, best.objective)
         if better:
@@ -68,3 +83,39 @@ def solve_multistart(problem: OcpProblem, options: CollocationOptions | None, gu
         assert last_error is not None
         raise last_error
     return MultiStartResult(best, tuple(attempts))
+
+
+def _attempt(problem: OcpProblem, options: CollocationOptions | None, guess: Any) -> Solution | SolveFailed:
+    """One start's optimum, or its failure as a value (what a worker process sends back)."""
+    try:
+        return solve(problem, options, guess)
+    except SolveFailed as exc:
+        return exc
+
+
+def _outcomes(
+    problem: OcpProblem, options: CollocationOptions | None, guesses: list[Any], workers: int
+) -> list[Solution | SolveFailed]:
+    """Every start's :func:`_attempt`, in the guesses' order: in this process, or in ``workers`` spawned ones (not
+    forked: a forked child of a process with running threads can deadlock)."""
+    if workers == 1 or len(guesses) < 2:
+        return [_attempt(problem, options, g) for g in guesses]
+    with cf.ProcessPoolExecutor(
+        max_workers=min(workers, len(guesses)),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    ) as pool:
+        futures = [pool.submit(_attempt, problem, options, g) for g in guesses]
+        return [f.result() for f in futures]
+
+
+def _exit_with_parent(parent: int) -> None:
+    """End this worker when the process that started it is gone (killed): no orphan keeps solving."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="multistart-parent-watch", daemon=True).start()

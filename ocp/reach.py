@@ -31,6 +31,9 @@ class Unreachable(SolveFailed):
         super().__init__(message, UNREACHABLE, iterations, iterate, wall_time_s)
         self.best = best
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return self.__class__, (str(self), self.iterations, self.iterate, self.wall_time_s, self.best)
+
 
 def reachability_problem(problem: OcpProblem) -> OcpProblem:
     """``problem`` with its objective replaced by ``min φ(T)`` (its model's limit state) over a free ``T`` in the

@@ -57,6 +57,10 @@ class SolveFailed(RuntimeError):
         self.iterate = iterate
         self.wall_time_s = wall_time_s
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled with every field (a multi-start's worker process sends its failures back)."""
+        return self.__class__, (str(self), self.status, self.iterations, self.iterate, self.wall_time_s)
+
 
 class SolutionFileError(ValueError):
     """A solution file that is corrupt, truncated or not a solution file."""

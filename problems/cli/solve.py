@@ -36,6 +36,10 @@ from .solve_options import (
 
 DEFAULT_MODEL = "complete"
 
+STARTS_WORKERS = 2
+"""Processes of a multi-start solve by default: the machines this runs on have two cores, and the four max-force
+starts are independent (docs/decisions.md#parallel-starts)."""
+
 
 def _solve_parents() -> list[argparse.ArgumentParser]:
     return [
@@ -52,6 +56,13 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
     """The options only ``solve`` takes: LGR degree, mesh, continuation, guard, IPOPT limits and the outputs."""
     p.add_argument(
         "--degree", type=int, default=3, help="LGR degree d, 1-9: collocation points per interval (dimensionless)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=STARTS_WORKERS,
+        help=f"processes that solve the multi-start's starts side by side (default {STARTS_WORKERS}; 1: one after "
+        "the other); the best optimum is the same whatever the number",
     )
     p.add_argument(
         "--grading",
@@ -154,6 +165,8 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     (the entry's ``settle``: max-force peak's timing), refine it with ``--refine``, shoot a bang-bang optimum's exact
     switch times, and report it."""
     check_starts(args)
+    if args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
     check_outputs({"--save": args.save, "--json": args.json, "--sto": args.sto}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))
@@ -166,7 +179,9 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
             if starts == 1 and not entry.always_multistart:
                 solution = solve(problem, options, entry.first_guesses(variant)[0])
             else:
-                multistart = solve_multistart(problem, options, guesses(entry, variant, starts, args.seed, problem))
+                multistart = solve_multistart(
+                    problem, options, guesses(entry, variant, starts, args.seed, problem), args.workers
+                )
                 solution = multistart.best
                 extra = {"multistart": report_multistart(multistart), **extra}
             posed = problem
