@@ -9,8 +9,10 @@ last bit, whatever ``workers`` is.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -93,6 +95,13 @@ def _attempt(problem: OcpProblem, options: CollocationOptions | None, guess: Any
         return exc
 
 
+def _attempt_in_worker(problem: OcpProblem, options: CollocationOptions | None, guess: Any) -> Solution | SolveFailed:
+    """:func:`_attempt` with anything the solver prints (IPOPT's log at a verbose print level) on stderr: a worker's
+    stdout is the caller's, whose report must stay clean (docs/decisions.md#cli-output)."""
+    with contextlib.redirect_stdout(sys.stderr):
+        return _attempt(problem, options, guess)
+
+
 def _outcomes(
     problem: OcpProblem, options: CollocationOptions | None, guesses: list[Any], workers: int
 ) -> list[Solution | SolveFailed]:
@@ -106,7 +115,7 @@ def _outcomes(
         initializer=_exit_with_parent,
         initargs=(os.getpid(),),
     ) as pool:
-        futures = [pool.submit(_attempt, problem, options, g) for g in guesses]
+        futures = [pool.submit(_attempt_in_worker, problem, options, g) for g in guesses]
         return [f.result() for f in futures]
 
 

@@ -57,3 +57,24 @@ def test_two_workers_find_the_same_best_optimum_as_one():
     assert [[getattr(a, f) for f in fields] for a in parallel.attempts] == [
         [getattr(a, f) for f in fields] for a in serial.attempts
     ]
+
+
+@pytest.mark.slow
+def test_verbose_worker_logs_go_to_stderr_and_the_answer_leads_stdout():
+    # the workers inherit the command's stdout: with --verbose their IPOPT logs went there, ahead of the answer;
+    # they now go to stderr, as the single-process log does (docs/decisions.md#cli-output)
+    import subprocess
+    import sys
+
+    run = subprocess.run(
+        [sys.executable, "-m", "problems", "solve", "max-force", "--model", "minimal", "--verbose"]
+        + ["--no-exact-switching", "--workers", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.startswith("Peak quadriceps tendon force ")
+    assert "This is Ipopt" not in run.stdout
+    assert run.stderr.count("This is Ipopt") >= 4  # the four starts' logs, then the timing solve's
