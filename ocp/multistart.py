@@ -53,7 +53,7 @@ class MultiStartResult:
         }
 
 
-PARENT_POLL_SECONDS = 1.0
+PARENT_POLL_SECONDS = 0.5
 """How often a worker process checks that the process that started it is still there (and ends if not)."""
 
 
@@ -112,19 +112,21 @@ def _outcomes(
     with cf.ProcessPoolExecutor(
         max_workers=min(workers, len(guesses)),
         mp_context=multiprocessing.get_context("spawn"),
-        initializer=_exit_with_parent,
-        initargs=(os.getpid(),),
+        initializer=exit_with_parent,
+        initargs=(os.getpid(), PARENT_POLL_SECONDS),
     ) as pool:
         futures = [pool.submit(_attempt_in_worker, problem, options, g) for g in guesses]
         return [f.result() for f in futures]
 
 
-def _exit_with_parent(parent: int) -> None:
-    """End this worker when the process that started it is gone (killed): no orphan keeps solving."""
+def exit_with_parent(parent: int, interval: float) -> None:
+    """A worker process's initializer: poll the parent pid every ``interval`` seconds in a daemon thread and end
+    this worker when the process that started it is gone (killed, reparented), so that no orphan keeps solving (the
+    multi-start's workers and a sweep's)."""
 
     def watch() -> None:
         while os.getppid() == parent:
-            time.sleep(PARENT_POLL_SECONDS)
+            time.sleep(interval)
         os._exit(1)
 
-    threading.Thread(target=watch, name="multistart-parent-watch", daemon=True).start()
+    threading.Thread(target=watch, name="kneeocp-parent-watch", daemon=True).start()

@@ -11,11 +11,12 @@ import os
 import socket
 import struct
 import sys
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
+
+from ocp.multistart import exit_with_parent
 
 SCHEDULER_TIMEOUT = 10.0
 """Seconds to wait for a Dask scheduler to accept a connection and greet (``--scheduler-timeout``)."""
@@ -128,17 +129,6 @@ class Progress:
                 print(file=sys.stderr)
 
 
-def _exit_with_parent(parent: int, interval: float) -> None:
-    """Poll the parent pid in a daemon thread; when the sweep is gone (killed, reparented), end this worker."""
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(interval)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="kneeocp-parent-watch", daemon=True).start()
-
-
 def _host_port(address: str) -> tuple[str, int] | None:
     """``tcp://host:port`` or ``host:port`` as a pair; ``None`` for other protocols (not probed)."""
     rest = address.removeprefix("tcp://")
@@ -205,7 +195,7 @@ def executor(
         pool = cf.ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context("spawn"),
-            initializer=_exit_with_parent,
+            initializer=exit_with_parent,
             initargs=(os.getpid(), PARENT_POLL_SECONDS),
         )
 
