@@ -78,3 +78,24 @@ def test_verbose_worker_logs_go_to_stderr_and_the_answer_leads_stdout():
     assert run.stdout.startswith("Peak quadriceps tendon force ")
     assert "This is Ipopt" not in run.stdout
     assert run.stderr.count("This is Ipopt") >= 4  # the four starts' logs, then the timing solve's
+
+
+@pytest.mark.slow
+def test_compare_with_two_workers_writes_the_same_row_as_with_one():
+    # compare and convergence pass --workers to each model's multi-start (docs/decisions.md#parallel-starts)
+    from problems.studies.compare import compare
+    from problems.studies.spec import StudySpec
+
+    spec = StudySpec(problem="max-force", nodes=60)
+    one, _ = compare(spec, ["minimal"], workers=1)
+    two, _ = compare(spec, ["minimal"], workers=2)
+    timing = {"solve_seconds", "wall_seconds"}
+    assert {k: v for k, v in two[0].items() if k not in timing} == {k: v for k, v in one[0].items() if k not in timing}
+    assert two[0]["success"] and two[0]["exact_peak_tendon_force"] == pytest.approx(5482.0, abs=0.05)  # docs/README.md
+
+
+@pytest.mark.parametrize("study", ["compare", "convergence"])
+def test_study_workers_below_one_is_a_one_line_error(capsys, study):
+    assert main([study, "min-time", "--workers", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--workers must be >= 1, got 0" in err

@@ -20,6 +20,7 @@ from .solution_report import failed, finish, report_multistart
 from .solve_options import (
     check_starts,
     check_t_final,
+    check_workers,
     collocation_options,
     ipopt_log,
     model_option,
@@ -29,16 +30,13 @@ from .solve_options import (
     scheme_option,
     settings_options,
     solver_options,
+    starts_workers_option,
     target_option,
     variant_options,
     verbosity_options,
 )
 
 DEFAULT_MODEL = "complete"
-
-STARTS_WORKERS = 2
-"""Processes of a multi-start solve by default: the machines this runs on have two cores, and the four max-force
-starts are independent (docs/decisions.md#parallel-starts)."""
 
 
 def _solve_parents() -> list[argparse.ArgumentParser]:
@@ -47,6 +45,7 @@ def _solve_parents() -> list[argparse.ArgumentParser]:
         nodes_option(),
         scheme_option(),
         solver_options(),
+        starts_workers_option(),
         settings_options(),
         verbosity_options(),
     ]
@@ -57,13 +56,7 @@ def _add_solve_only(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--degree", type=int, default=3, help="LGR degree d, 1-9: collocation points per interval (dimensionless)"
     )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=STARTS_WORKERS,
-        help=f"processes that solve the multi-start's starts side by side (default {STARTS_WORKERS}; 1: one after "
-        "the other); the best optimum is the same whatever the number",
-    )
+
     p.add_argument(
         "--grading",
         type=float,
@@ -165,8 +158,7 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     (the entry's ``settle``: max-force peak's timing), refine it with ``--refine``, shoot a bang-bang optimum's exact
     switch times, and report it."""
     check_starts(args)
-    if args.workers < 1:
-        raise CliError(f"--workers must be >= 1, got {args.workers}")
+    check_workers(args)
     check_outputs({"--save": args.save, "--json": args.json, "--sto": args.sto}, figures={"--plot": args.plot})
     starts = entry.default_starts(variant) if args.starts is None else args.starts
     options = collocation_options(args, entry.grading(variant))

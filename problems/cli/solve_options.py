@@ -186,6 +186,31 @@ def solver_options() -> argparse.ArgumentParser:
     return p
 
 
+STARTS_WORKERS = 2
+"""Processes that solve a multi-start's starts by default: the machines this runs on have two cores, and the starts
+are independent (docs/decisions.md#parallel-starts)."""
+
+
+def starts_workers_option() -> argparse.ArgumentParser:
+    """``--workers`` of ``solve``, ``compare`` and ``convergence``: processes that solve each multi-start's starts
+    side by side (checked by :func:`check_workers`)."""
+    p = _parent()
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=STARTS_WORKERS,
+        help=f"processes that solve the multi-start's starts side by side (default {STARTS_WORKERS}; 1: one after "
+        "the other); the best optimum is the same whatever the number",
+    )
+    return p
+
+
+def check_workers(args: argparse.Namespace) -> None:
+    """``--workers`` is at least 1."""
+    if args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
+
+
 def settings_options() -> argparse.ArgumentParser:
     """``--bound`` and ``--effort``, which every problem takes (checked by :func:`problem_settings`)."""
     p = _parent()

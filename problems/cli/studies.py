@@ -33,6 +33,7 @@ from .solve_options import (
     ANTAGONIST_HELP,
     check_starts,
     check_t_final,
+    check_workers,
     model_option,
     nodes_option,
     problem_argument,
@@ -40,6 +41,7 @@ from .solve_options import (
     scheme_option,
     settings_options,
     solver_options,
+    starts_workers_option,
     target_option,
     variant_options,
 )
@@ -125,7 +127,7 @@ def register(subparsers: Any) -> None:
         "model, and print one table row per model (T, peak Ft, objective, iterations, replay). Writes "
         "OUT/compare.csv (the table), OUT/compare.json (the settings and the rows) and OUT/compare.png (every "
         "model's optimum in one figure).",
-        parents=[*study, nodes_option(), solver_options(), scheme_option()],
+        parents=[*study, nodes_option(), solver_options(), starts_workers_option(), scheme_option()],
     )
     cp.add_argument(
         "--models",
@@ -144,7 +146,7 @@ def register(subparsers: Any) -> None:
         "the replay's final-angle error change with the mesh: the observed order of each scheme and the smallest "
         "mesh whose replay misses phi(T) by less than --replay-tol. Writes OUT/convergence.csv (the table) and "
         "OUT/convergence.json (the rows, orders and smallest meshes).",
-        parents=[*study, solver_options(), model_option(STUDY_MODEL)],
+        parents=[*study, solver_options(), starts_workers_option(), model_option(STUDY_MODEL)],
     )
     cv.add_argument(
         "--schemes",
@@ -307,7 +309,8 @@ def _compare(args: argparse.Namespace) -> int:
         figures={"--out (compare.png)": out / "compare.png"},
         folders={"--out": out},
     )
-    rows, sols = compare(spec, models)
+    check_workers(args)
+    rows, sols = compare(spec, models, args.workers)
     print(compare_answer(rows, spec.entry.headline, spec.nodes))
     _print_table(rows, COMPARE_COLUMNS, _units(spec), ("model",))
     write_table(out / "compare.csv", COMPARE_COLUMNS, rows)
@@ -329,7 +332,8 @@ def _convergence(args: argparse.Namespace) -> int:
         figures={"--out (convergence.png)": out / "convergence.png"},
         folders={"--out": out},
     )
-    res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol)
+    check_workers(args)
+    res = convergence(spec, model, args.schemes, args.meshes, args.replay_tol, args.workers)
     print(convergence_answer(res, spec.entry.headline, model, args.replay_tol))
     _print_table(res["rows"], CONVERGENCE_COLUMNS, _units(spec), ("scheme", "nodes"))
     for scheme, s in res["schemes"].items():

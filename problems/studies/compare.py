@@ -12,15 +12,18 @@ from ..summary import solution_row
 from .spec import StudySpec, solve_spec
 
 
-def compare(spec: StudySpec, models: list[str] | None = None) -> tuple[list[dict[str, Any]], dict[str, Solution]]:
-    """Solve ``spec`` on every model (default: all four); rows in model order and the solutions by model."""
+def compare(
+    spec: StudySpec, models: list[str] | None = None, workers: int = 1
+) -> tuple[list[dict[str, Any]], dict[str, Solution]]:
+    """Solve ``spec`` on every model (default: all four; each model's starts in ``workers`` processes); rows in model
+    order and the solutions by model."""
     names = models or list(MODELS)
     params = spec.params()
     rows, sols = [], {}
     for name in names:
         started = time.perf_counter()
         try:
-            sol, _ = solve_spec(spec, name, params)
+            sol, _ = solve_spec(spec, name, params, workers=workers)
             rows.append(solution_row(name, sol, None, time.perf_counter() - started, spec.build(name, params)))
             sols[name] = sol
         except SolveFailed as exc:

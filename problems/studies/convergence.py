@@ -39,10 +39,10 @@ def observed_orders(rows: list[dict[str, Any]]) -> list[float | None]:
 
 
 def convergence(
-    spec: StudySpec, model: str, schemes: list[str], nodes: list[int], replay_tol: float = 1e-4
+    spec: StudySpec, model: str, schemes: list[str], nodes: list[int], replay_tol: float = 1e-4, workers: int = 1
 ) -> dict[str, Any]:
     """Rows per scheme and mesh, each scheme's observed orders and its smallest mesh whose replay misses ``φ(T)``
-    by less than ``replay_tol`` rad."""
+    by less than ``replay_tol`` rad (each solve's starts in ``workers`` processes)."""
     params = spec.params()
     table: list[dict[str, Any]] = []
     summary: dict[str, Any] = {}
@@ -52,7 +52,7 @@ def convergence(
             s = replace(spec, scheme=scheme, nodes=N)
             started = time.perf_counter()
             try:
-                sol, _ = solve_spec(s, model, params)
+                sol, _ = solve_spec(s, model, params, workers=workers)
                 row = solution_row(model, sol, None, time.perf_counter() - started, s.build(model, params))
             except SolveFailed as exc:
                 row = solution_row(model, None, exc, time.perf_counter() - started)

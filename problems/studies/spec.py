@@ -68,9 +68,10 @@ class StudySpec:
 
 
 def solve_spec(
-    spec: StudySpec, model: str, params: KneeParameters, warm: Solution | None = None
+    spec: StudySpec, model: str, params: KneeParameters, warm: Solution | None = None, workers: int = 1
 ) -> tuple[Solution, dict[str, Any]]:
-    """Solve one problem from the spec's guesses and, if given, the warm start ``warm`` (tried first).
+    """Solve one problem from the spec's guesses and, if given, the warm start ``warm`` (tried first), the starts in
+    ``workers`` processes (1 inside a sweep's worker, which is itself one of the sweep's processes).
 
     The cold guesses are tried even with a warm start, since a neighbour's optimum can lead IPOPT into a worse
     local optimum (see docs/decisions.md#sweep-cold-guesses). Returns the best solution and a multi-start record; raises
@@ -78,5 +79,5 @@ def solve_spec(
     """
     problem = spec.build(model, params)
     starts = ([warm] if warm is not None else []) + spec.guesses(problem)
-    result = solve_multistart(problem, spec.options(), starts)
+    result = solve_multistart(problem, spec.options(), starts, workers)
     return result.best, result.summary()
