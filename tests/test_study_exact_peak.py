@@ -3,14 +3,11 @@ sweep's warm start and a resumed sweep, where the mesh's peaks are not (issue 13
 
 from __future__ import annotations
 
-import shutil
-
 import pytest
 
 from dynamics import KneeParameters
 from problems.registry import get_problem
 from problems.studies.spec import StudySpec, solve_spec
-from problems.studies.sweep import CONFIG, JOURNAL, run_sweep
 from problems.summary import solution_row
 
 SOLVE_EXACT_MAXIMUM = 5482.00756
@@ -18,19 +15,13 @@ SOLVE_EXACT_MAXIMUM = 5482.00756
 
 
 @pytest.mark.slow
-def test_the_exact_peak_is_the_same_cold_in_a_sweep_and_resumed(tmp_path):
+def test_the_exact_peak_is_the_same_cold_in_a_sweep_and_resumed(sweep_and_resume):
     # the minimal model over Bm = 180, 257.1 N*s/m: uninterrupted, 257.1 is warm-started from 180 (and keeps it: a
     # longer rest, mesh peak 5482.229 N); resumed from a journal holding only 180, 257.1 is solved cold (5481.891 N).
     # Shot on the exact model both give 5482.00754-5482.00758 N, as does the solve's timed answer (7e-9 relative
     # apart; docs/decisions.md#study-peak)
     spec, vary = StudySpec(problem="max-force"), [("Bm", [180.0, 257.1])]
-    swept = run_sweep(spec, "minimal", vary, tmp_path / "sweep", workers=1, progress=False)
-    resumed_dir = tmp_path / "resumed"
-    resumed_dir.mkdir()
-    shutil.copy(tmp_path / "sweep" / CONFIG, resumed_dir / CONFIG)
-    first = (tmp_path / "sweep" / JOURNAL).read_text().splitlines(keepends=True)[0]
-    (resumed_dir / JOURNAL).write_text(first)
-    resumed = run_sweep(spec, "minimal", vary, resumed_dir, workers=1, progress=False, resume=True)
+    swept, resumed = sweep_and_resume(spec, "minimal", vary)
     params = KneeParameters().replace(Bm=257.1)
     cold, _ = solve_spec(spec, "minimal", params)
     cold_row = solution_row("minimal", cold, None, 0.0, spec.build("minimal", params))

@@ -159,7 +159,7 @@ def test_a_sliver_between_two_inputs_switches_is_no_crash():
 
 
 @pytest.mark.slow
-def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
+def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(sweep_and_resume):
     # issue 13, item 5, through the sweep's own code paths (run_sweep, its journal and --resume): the complete model
     # over Bm = 100, 180, 257.1 N*s/m in one chain. Uninterrupted, 180 is warm-started from 100 and 257.1 from 180;
     # resumed from a journal holding only the Bm = 100 point (what a sweep killed after it leaves: the journal and
@@ -167,19 +167,10 @@ def test_the_exact_time_is_the_same_in_a_sweep_and_a_resumed_sweep(tmp_path):
     # 257.1: 0.2713791 s in the sweep, 0.2713646 s resumed, 0.2714368 s cold) and two of them hold noise near the
     # bounds (NOISE_SHARE); shot on the exact model they agree to 3e-10 (docs/certified.md): 0.2625400 s at 180,
     # 0.2713624 s at 257.1, the cold solve's exact T
-    import shutil
-
     from problems.studies.spec import StudySpec
-    from problems.studies.sweep import CONFIG, JOURNAL, run_sweep
 
     spec, vary = StudySpec(problem="min-time"), [("Bm", [100.0, 180.0, 257.1])]
-    swept = run_sweep(spec, "complete", vary, tmp_path / "sweep", workers=1, progress=False)
-    resumed_dir = tmp_path / "resumed"
-    resumed_dir.mkdir()
-    shutil.copy(tmp_path / "sweep" / CONFIG, resumed_dir / CONFIG)
-    first = (tmp_path / "sweep" / JOURNAL).read_text().splitlines(keepends=True)[0]
-    (resumed_dir / JOURNAL).write_text(first)
-    resumed = run_sweep(spec, "complete", vary, resumed_dir, workers=1, progress=False, resume=True)
+    swept, resumed = sweep_and_resume(spec, "complete", vary)
     assert resumed[0] == {k: v for k, v in swept[0].items() if k != "_key"}  # the journal's point, kept
     assert swept[1]["warm_started"] and not resumed[1]["warm_started"]  # two different paths to Bm = 180
     for in_sweep, after_resume, exact in zip(swept[1:], resumed[1:], (0.2625400, 0.2713624), strict=True):
