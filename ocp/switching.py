@@ -314,7 +314,6 @@ def shoot_switches(
 
     objective = problem.objective
     sign = -1.0 if objective.maximize else 1.0
-    value_scale = _value_scale(problem, solution, run(z0 / scale))
 
     best: dict[str, Any] = {"z": None, "cost": math.inf}  # the feasible point of lowest cost simulated so far
 
@@ -362,6 +361,7 @@ def shoot_switches(
         if res.success and float(np.min(path(np.asarray(res.x)))) < -HYPEREXTENSION:
             res.success, res.message = False, "the exact model's path goes past the limit state"
     else:
+        value_scale = _value_scale(problem, solution, run(z0 / scale))  # what cost() divides by
         constraints = [{"type": "ineq", "fun": path}]
         if problem.terminal:
             constraints.append({"type": "eq", "fun": terminal})
