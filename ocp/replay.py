@@ -83,20 +83,29 @@ conditions were not checked, and the complete model's timed peak read certified 
 ``T`` (docs/decisions.md#certify-any-terminal)."""
 
 
+def terminal_tolerance(model: Any, name: str, tolerance: dict[str, float] | None = None) -> float:
+    """How far a final ``name`` may miss its terminal condition and still certify: ``tolerance``'s entry (default
+    :data:`CERTIFY_TOLERANCE`) for a state it names, else :data:`CERTIFY_SCALE_SHARE` of the quantity's scale."""
+    tol = CERTIFY_TOLERANCE if tolerance is None else tolerance
+    if name in tol and name in model.state_names:
+        return tol[name]
+    return CERTIFY_SCALE_SHARE * model.scale(name)
+
+
 def certify(report: ReplayReport, terminal: dict[str, float], tolerance: dict[str, float] | None = None) -> list[str]:
     """The terminal conditions ``terminal`` (a problem's) that the replay's final state misses beyond ``tolerance``
     (default :data:`CERTIFY_TOLERANCE`, and :data:`CERTIFY_SCALE_SHARE` of its scale for any other state or
     output), each in words; an empty list certifies the optimum: the exact model under its control does what the
     optimiser claims."""
-    tol = CERTIFY_TOLERANCE if tolerance is None else tolerance
     model = report.trajectory.model
     T = float(report.t[-1])
     misses = []
     for name, target in terminal.items():
-        if name in tol and name in report.state_names:
-            reached, allowed = float(report.replay_states[report.state_names.index(name), -1]), tol[name]
+        allowed = terminal_tolerance(model, name, tolerance)
+        if name in (CERTIFY_TOLERANCE if tolerance is None else tolerance) and name in report.state_names:
+            reached = float(report.replay_states[report.state_names.index(name), -1])
         else:
-            reached, allowed = report.trajectory.value_at(name, T), CERTIFY_SCALE_SHARE * model.scale(name)
+            reached = report.trajectory.value_at(name, T)
         if not abs(reached - target) <= allowed:
             misses.append(
                 f"{name}(T) = {reached:.4g} misses the target {target:g} by {reached - target:.2g} "

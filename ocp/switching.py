@@ -30,6 +30,7 @@ from dynamics import Inputs, PiecewiseConstant, SimulationFailed, Trajectory, si
 
 from .collocation import input_bounds
 from .problem import FreeTime, OcpProblem
+from .replay import terminal_tolerance
 from .solution import Solution
 
 BOUND_TOLERANCE = 1e-3
@@ -41,6 +42,11 @@ runs at a bound belong to a switch window."""
 
 HYPEREXTENSION = 1e-7
 """How far [rad] below 0 the exact model's limit state may go on the shooting's path (its integration noise)."""
+
+BOUND_SLACK = 1e-7
+"""How far, in the quantity's scale, the exact model may pass one of the problem's path bounds (the max-force
+extension's ``φ̇ ≤ 0``) on the shooting's path: SLSQP holds each bound with this slack, so that a bound the motion
+starts on (``φ̇ = 0`` at rest) is not an active constraint of zero gradient."""
 
 ROOT_TOLERANCE = 1e-9
 """Terminal residuals (in units of each state's scale) below which the root counts as found even when MINPACK
@@ -193,6 +199,7 @@ class ExactSwitching:
     mesh_t_final: float
     finals: dict[str, float] = field(default_factory=dict)
     peaks: dict[str, float] = field(default_factory=dict)
+    bound_violations: dict[str, float] = field(default_factory=dict)
 
     @property
     def switch_times(self) -> dict[str, tuple[float, ...]]:
@@ -213,8 +220,27 @@ class ExactSwitching:
             "mesh_switch_times": {b.name: list(s) for b, s in zip(self.inputs, self.mesh_switches, strict=True)},
             "finals": self.finals,
             "peaks": self.peaks,
+            "bound_violations": self.bound_violations,
             "mesh_t_final": self.mesh_t_final,
         }
+
+    def misses(self, model: Any) -> list[str]:
+        """What keeps this shot from certifying its problem's answer, in words (empty: it certifies it). The shot's
+        control is the ideal bang-bang one simulated on the exact model, so its trajectory is the exact model's by
+        construction; it certifies the answer when SLSQP (or the root) converged, every terminal condition holds
+        within the replay's tolerance (:func:`ocp.replay.terminal_tolerance`), the limit state stays above
+        ``−HYPEREXTENSION`` and every path bound of the problem holds within :data:`BOUND_SLACK` of its scale."""
+        out = [] if self.success else [f"the exact shooting did not converge ({self.message})"]
+        for name, miss in self.terminal_miss.items():
+            allowed = terminal_tolerance(model, name)
+            if not abs(miss) <= allowed:
+                out.append(f"the exact shot misses {name}(T) by {miss:.2g} (tolerance {allowed:g})")
+        if model.limit_state is not None and not self.min_limit_state >= -HYPEREXTENSION:
+            out.append(f"the exact shot's {model.limit_state} goes to {self.min_limit_state:.3g}")
+        for name, excess in self.bound_violations.items():
+            if not excess <= BOUND_SLACK * model.scale(name):
+                out.append(f"the exact shot's {name} passes its bound by {excess:.3g} {model.unit(name)}")
+        return out
 
 
 class _TrajectoryQuantities:
@@ -327,10 +353,13 @@ def shoot_switches(
         return value
 
     def feasible(zs: np.ndarray) -> bool:
-        """Above the limit state (within HYPEREXTENSION) and on the terminal conditions (FEASIBLE_TERMINAL)."""
-        lowest = float(path(zs)[0]) * (model.scale(limit) if limit is not None else 1.0)
+        """Above the limit state (within HYPEREXTENSION), within the path bounds (BOUND_SLACK) and on the terminal
+        conditions (FEASIBLE_TERMINAL)."""
+        margins = path(zs)
+        lowest = float(margins[0]) * (model.scale(limit) if limit is not None else 1.0)
+        inside = bool(np.all(margins[1 : 1 + len(bounded)] >= 0.0))
         misses = terminal(zs) if problem.terminal else np.zeros(1)
-        return lowest >= -HYPEREXTENSION and float(np.max(np.abs(misses))) <= FEASIBLE_TERMINAL
+        return lowest >= -HYPEREXTENSION and inside and float(np.max(np.abs(misses))) <= FEASIBLE_TERMINAL
 
     def terminal(zs: np.ndarray) -> np.ndarray:
         traj, T = run(zs)
@@ -339,17 +368,20 @@ def shoot_switches(
         return np.array([(traj.value_at(n, T) - v) / model.scale(n) for n, v in problem.terminal.items()], dtype=float)
 
     limit = model.limit_state
+    bounded = _path_bounds(problem)
 
     def path(zs: np.ndarray) -> np.ndarray:
         traj, _ = run(zs)
         if limit is None:
             return np.array([-1.0 if traj is None else 0.0])
-        # φ ≥ 0 on the path and each input's switches in order within [0, T]; the same length whether or not the
-        # simulation failed (SLSQP's finite differences need it: a failed trial point crashed them)
+        # φ ≥ 0 on the path, the problem's path bounds (with BOUND_SLACK) and each input's switches in order within
+        # [0, T]; the same length whether or not the simulation failed (SLSQP's finite differences need it: a
+        # failed trial point crashed them)
         parts, T = unpack(zs * scale)
         order = np.concatenate([np.diff(np.concatenate([[0.0], s, [T]])) for s in parts]) / scale
         lowest = -1.0 if traj is None else traj.extremum(limit, "min")[0] / model.scale(limit)
-        return np.concatenate([[lowest], order])
+        margins = [BOUND_SLACK - e / model.scale(n) if traj is not None else -1.0 for n, e in _excess(traj, bounded)]
+        return np.concatenate([[lowest], margins, order])
 
     if problem.terminal and len(problem.terminal) == z0.size:
         # as many unknowns as terminal conditions (one switch and a free T, the minimum-time case): a root
@@ -359,7 +391,7 @@ def shoot_switches(
             # MINPACK's step test fails at the integrator's noise level although the equations hold
             res.success, res.message = True, f"terminal residuals {residual:.1e} of their scales"
         if res.success and float(np.min(path(np.asarray(res.x)))) < -HYPEREXTENSION:
-            res.success, res.message = False, "the exact model's path goes past the limit state"
+            res.success, res.message = False, "the exact model's path goes past the limit state or a path bound"
     else:
         value_scale = _value_scale(problem, solution, run(z0 / scale))  # what cost() divides by
         constraints = [{"type": "ineq", "fun": path}]
@@ -398,12 +430,14 @@ def shoot_switches(
         value, min_limit = math.nan, math.nan
         finals = {n: math.nan for n in objective.quantities()}
         peaks = dict(finals)
+        violations = {n: math.nan for n, _, _ in bounded}
     else:
         miss = {n: float(traj.value_at(n, T) - v) for n, v in problem.terminal.items()}
         value = float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
         min_limit = traj.extremum(limit, "min")[0] if limit is not None else math.nan
         finals = {n: float(traj.value_at(n, T)) for n in objective.quantities()}
         peaks = {n: float(traj.extremum(n, "max")[0]) for n in objective.quantities()}
+        violations = dict(_excess(traj, bounded))
     return ExactSwitching(
         inputs=exact,
         t_final=T,
@@ -418,7 +452,32 @@ def shoot_switches(
         mesh_t_final=solution.t_final,
         finals=finals,
         peaks=peaks,
+        bound_violations=violations,
     )
+
+
+def _path_bounds(problem: OcpProblem) -> list[tuple[str, float | None, float | None]]:
+    """The problem's path bounds on states and outputs (``name, lower, upper``): a bound on an input is already its
+    arcs' values."""
+    inputs = set(problem.model.input_names)
+    return [(n, lo, hi) for n, (lo, hi) in problem.bounds.items() if n not in inputs]
+
+
+def _excess(traj: Trajectory | None, bounded: list[tuple[str, float | None, float | None]]) -> list[tuple[str, float]]:
+    """How far [the quantity's unit] the trajectory passes each bound at worst (negative: inside it by that much;
+    ``inf`` without a trajectory)."""
+    out = []
+    for name, lo, hi in bounded:
+        if traj is None:
+            out.append((name, math.inf))
+            continue
+        excess = -math.inf
+        if lo is not None:
+            excess = max(excess, lo - traj.extremum(name, "min")[0])
+        if hi is not None:
+            excess = max(excess, traj.extremum(name, "max")[0] - hi)
+        out.append((name, float(excess)))
+    return out
 
 
 def _value_scale(problem: OcpProblem, solution: Solution, start: tuple[Trajectory | None, float]) -> float:

@@ -91,3 +91,56 @@ def test_an_unmet_accuracy_is_uncertified_with_exit_1(capsys, tmp_path):
     assert err.startswith("kneeocp: uncertified: ")
     data = json.loads(js.read_text())
     assert data["certified"] is False and data["refinement"]["certified"] is False
+
+
+def _unmet(solution):
+    missed = RefinementRound(20, 3, 48.4, 52.6, "phi", 0.0, 1e-3, solution.iterations, solution.wall_time_s)
+    return Refinement(solution, (missed,), Accuracy(), False, "the replay's phi deviates by 5.26e-03 rad")
+
+
+def test_an_unmet_accuracy_with_a_converged_exact_shot_is_certified_by_the_shooting(capsys, tmp_path):
+    # the bang-bang answer shot on the exact model is the exact model's trajectory by construction: when it converges
+    # and meets the terminal conditions, it certifies the answer (exit 0) although the mesh's own trajectory misses
+    from ocp.switching import shoot_switches
+
+    problem = min_time_extension("minimal")
+    solution = solve(problem, CollocationOptions(n_intervals=20, ipopt=IpoptSettings(print_level=0)))
+    shot = shoot_switches(solution, problem)
+    js = tmp_path / "s.json"
+    args = argparse.Namespace(quiet=False, save=None, json=str(js), plot=None)
+    assert finish(args, solution, refinement=_unmet(solution), switching=shot) == 0
+    out, err = capsys.readouterr()
+    lines = out.strip().splitlines()
+    assert lines[0].endswith(
+        f"exactly (bang-bang, shot on the exact model) at {shot.switch_times['n'][0]:.4f} s, T = 0.2561 s."
+    )
+    assert lines[-1].startswith("certified by the exact shooting: the bang-bang excitation at the exact switch times")
+    assert lines[-1].endswith("whose replay misses the accuracy asked for: the replay's phi deviates by 5.26e-03 rad")
+    assert "uncertified" not in err
+    data = json.loads(js.read_text())
+    assert data["certified"] is True and data["certified_by"] == "exact shooting"
+    assert data["trajectory_misses"] == ["misses the accuracy asked for: the replay's phi deviates by 5.26e-03 rad"]
+    assert data["switching"]["misses"] == [] and data["refinement"]["certified"] is False
+
+
+def test_an_unconverged_exact_shot_certifies_nothing(capsys, tmp_path):
+    from dataclasses import replace
+
+    from ocp.switching import shoot_switches
+
+    problem = min_time_extension("minimal")
+    solution = solve(problem, CollocationOptions(n_intervals=20, ipopt=IpoptSettings(print_level=0)))
+    shot = replace(shoot_switches(solution, problem), success=False, message="Iteration limit reached")
+    js = tmp_path / "u.json"
+    args = argparse.Namespace(quiet=False, save=None, json=str(js), plot=None)
+    assert finish(args, solution, refinement=_unmet(solution), switching=shot) == 1
+    out, err = capsys.readouterr()
+    lines = out.strip().splitlines()
+    assert "exactly" not in lines[0]  # an unconverged shot is not the answer
+    assert lines[-1] == (
+        "uncertified: the exact-model replay misses the accuracy asked for: the replay's phi deviates by 5.26e-03 "
+        "rad; the exact shooting did not converge (Iteration limit reached)"
+    )
+    assert err.startswith("kneeocp: uncertified: ") and "the exact shooting did not converge" in err
+    data = json.loads(js.read_text())
+    assert data["certified"] is False and data["certified_by"] is None

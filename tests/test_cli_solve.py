@@ -33,7 +33,10 @@ def test_default_mesh_is_adapted(tmp_path: Path) -> None:
 
 
 def test_uniform_mesh_flag(tmp_path: Path) -> None:
-    data = _solve(tmp_path, "--uniform-mesh", certified=False)  # measured: the replay ends 1.4e-3 rad short
+    # measured: the replay ends 1.4e-3 rad short; the switch is graded over 13 ms, not bang-bang, so no exact shot
+    # certifies it either
+    data = _solve(tmp_path, "--uniform-mesh", certified=False)
+    assert "switching" not in data and data["certified_by"] is None
     assert data["mesh"] == "uniform"
     assert data["shortest_interval_s"] == pytest.approx(data["longest_interval_s"], rel=1e-9)
     assert data["shortest_interval_s"] == pytest.approx(data["final_time"] / 20, rel=1e-9)
@@ -47,8 +50,10 @@ def test_too_few_nodes_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> N
 @pytest.mark.slow
 def test_guard_backs_off_and_no_guard_keeps_the_overshoot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # trapezoidal, N = 20: the unguarded replay goes 5.6e-4 rad past extension (measured)
-    # the guarded replay ends about phi_backoff / 2 = 5.6e-4 rad short of extension: uncertified at N = 20
-    guarded = _solve(tmp_path, "--scheme", "trapezoidal", certified=False, quiet=False)
+    # the guarded replay ends about phi_backoff / 2 = 5.6e-4 rad short of extension: the mesh's trajectory is not
+    # certified at N = 20, the exact shooting of its bang-bang answer is
+    guarded = _solve(tmp_path, "--scheme", "trapezoidal", certified=True, quiet=False)
+    assert guarded["certified_by"] == "exact shooting" and guarded["trajectory_misses"][0].startswith("phi(T) = ")
     printed = capsys.readouterr().out
     assert "backed off by 1.1" in printed
     # one line per IPOPT stage (issue 15): the first solve, then the guard's re-solve, whose optimum is kept

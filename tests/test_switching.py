@@ -239,3 +239,51 @@ def test_a_shooting_that_spends_its_budget_says_so_and_reports_its_best_feasible
     assert stopped.min_limit_state >= -switching.HYPEREXTENSION
     start = best.output("Ft", np.array([best.t_final]))[0] - best.t_final  # the start's objective, on the mesh
     assert start - 1.0 < stopped.objective <= full.objective + 1e-6 * abs(full.objective)
+
+
+@pytest.fixture(scope="module")
+def coarse_minimal():
+    """The minimal model's min-time optimum on 20 LGR intervals (half a second) and its exact shot."""
+    problem = min_time_extension("minimal")
+    solution = solve(problem, CollocationOptions(n_intervals=20, ipopt=IpoptSettings(print_level=0)))
+    return problem, solution, shoot_switches(solution, problem)
+
+
+def test_a_path_bound_is_checked_on_the_exact_shot(coarse_minimal):
+    # the problem's path bounds hold on the shot's exact trajectory too (the max-force extension's phi_dot <= 0): the
+    # exact min-time motion's fastest extension is -8.5648 rad/s, so phi_dot >= -30 is 21.4 rad/s inside and
+    # phi_dot >= -5 is passed by 3.56 rad/s, which the root's path check reports as unconverged
+    from dataclasses import replace
+
+    problem, solution, _ = coarse_minimal
+    inside = shoot_switches(solution, replace(problem, bounds={"phi_dot": (-30.0, None)}))
+    passed = shoot_switches(solution, replace(problem, bounds={"phi_dot": (-5.0, None)}))
+    assert inside.success and inside.misses(solution.model) == []
+    assert inside.bound_violations["phi_dot"] == pytest.approx(-30.0 + 8.5648, abs=1e-3)
+    # the same trajectory: lower bound minus the slowest phi_dot, whichever the bound
+    assert passed.bound_violations["phi_dot"] - inside.bound_violations["phi_dot"] == pytest.approx(25.0, abs=1e-9)
+    assert not passed.success and "path bound" in passed.message
+    assert passed.misses(solution.model)[-1] == "the exact shot's phi_dot passes its bound by 3.56 rad/s"
+
+
+def test_what_keeps_a_shot_from_certifying_its_answer(coarse_minimal):
+    # ExactSwitching.misses: the terminal conditions within the replay's tolerances (phi 1e-4 rad, phi_dot 0.05 rad/s,
+    # ocp.replay.CERTIFY_TOLERANCE), the limit state above -1e-7 rad and each path bound within 1e-7 of its scale
+    # (phi_dot: 10 rad/s, so 1e-6 rad/s)
+    from dataclasses import replace
+
+    _, solution, shot = coarse_minimal
+    model = solution.model
+    assert shot.success and shot.misses(model) == []  # the exact optimum misses phi(T) = 0 by about 1e-13 rad
+    assert replace(shot, terminal_miss={"phi": 9e-5, "phi_dot": -0.04}).misses(model) == []
+    assert replace(shot, terminal_miss={"phi": 2e-4, "phi_dot": 0.0}).misses(model) == [
+        "the exact shot misses phi(T) by 0.0002 (tolerance 0.0001)"
+    ]
+    assert replace(shot, min_limit_state=-2e-7).misses(model) == ["the exact shot's phi goes to -2e-07"]
+    assert replace(shot, bound_violations={"phi_dot": 9e-7}).misses(model) == []
+    assert replace(shot, bound_violations={"phi_dot": 2e-6}).misses(model) == [
+        "the exact shot's phi_dot passes its bound by 2e-06 rad/s"
+    ]
+    assert replace(shot, success=False, message="Iteration limit").misses(model) == [
+        "the exact shooting did not converge (Iteration limit)"
+    ]

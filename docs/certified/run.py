@@ -69,6 +69,7 @@ CERTIFIED_COLUMNS = (
     "problem",
     "model",
     "certified",
+    "certified_by",
     "status",
     "result",
     "result_unit",
@@ -229,7 +230,8 @@ def certify(problem: str, model: str) -> dict[str, Any]:
         min_phi_optimum=_num(last["min_limit_optimum"]),
         min_phi_replay=_num(last["min_limit_replay"]),
         iterations=s["iterations"],
-        reason="" if s["certified"] else s["certification"],
+        certified_by=s.get("certified_by") or "",
+        reason="" if s.get("certified_by") == "replay" else s["certification"],
     )
     optimum = s.get("exact_optimum")  # the max-force peak: its maximum shot on the exact model
     if optimum and "Ft" in optimum["finals"]:
@@ -501,7 +503,7 @@ def certified_tables() -> str:
                 second_cell = f"{float(r['burst_peak_tendon_force']):.1f}"
             cells = [
                 LABEL[r["model"]],
-                "yes" if r["certified"] == "True" else "no",
+                _verdict(r),
                 result,
                 second_cell,
                 " → ".join(r["round_nodes"].split(";")),
@@ -514,10 +516,20 @@ def certified_tables() -> str:
                 r["wall_seconds"],
             ]
             out.append("| " + " | ".join(cells) + " |")
+        shot = [f"- {LABEL[r['model']]}: {r['reason']}" for r in mine if r.get("certified_by") == "exact shooting"]
+        out += ["", "Certified by the exact shooting; the mesh's own trajectory:", "", *shot] if shot else []
         reasons = [f"- {LABEL[r['model']]}: {r['reason']}" for r in mine if r["certified"] != "True"]
         out += ["", "Not certified, and why:", "", *reasons] if reasons else []
         out.append("")
     return "\n".join(out)
+
+
+def _verdict(row: dict[str, str]) -> str:
+    """A row's certified cell: ``yes`` (by the replay), ``yes, exact shot`` (by the exact shooting of its bang-bang
+    answer, while the mesh's trajectory misses) or ``no``."""
+    if row["certified"] != "True":
+        return "no"
+    return "yes, exact shot" if row.get("certified_by") == "exact shooting" else "yes"
 
 
 def _reproducible_block(intro: str, fields: list[str], headings: list[str]) -> list[str]:

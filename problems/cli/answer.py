@@ -105,7 +105,7 @@ def _switches(solution: Solution) -> str:
 def _exact(summary: dict[str, Any]) -> str:
     """``; exactly (bang-bang, on the exact model) at 0.2565 s, T = 0.2714 s`` when the shooting converged."""
     exact = summary.get("switching")
-    if not exact or not exact["success"]:
+    if not exact or not exact["success"] or exact.get("misses"):
         return ""
     times = ", ".join(f"{t:.4f}" for ts in exact["switch_times"].values() for t in ts)
     return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s"
@@ -134,21 +134,29 @@ def answer_line(solution: Solution, summary: dict[str, Any]) -> str:
         if name == "max-force-impulse":
             return (
                 f"Largest tendon impulse {solution.objective:.5g} N*s (integral of Ft dt over {solution.t_final:g} s); "
-                f"peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s; {_switches(solution)}."
+                f"peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s; {_switches(solution)}{_exact(summary)}."
             )
         how = " while the leg only extends (phi_dot <= 0)" if name == "max-force-extension" else ""
         return (
             f"Peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s{how}, from rest hanging with the "
-            f"excitation n in [0, 1]; {_switches(solution)}."
+            f"excitation n in [0, 1]; {_switches(solution)}{_exact(summary)}."
         )
     return f"{name} on {solution.model.name}: objective {solution.objective:.6g} ({summary['objective_description']})."
 
 
-def verdict_line(misses: list[str]) -> str:
-    """The last line: certified, or uncertified with the reason."""
+def verdict_line(misses: list[str], shot_misses: list[str] | None = None) -> str:
+    """The last line: certified by the replay; or by the exact shooting of a bang-bang optimum (``shot_misses``
+    empty) while the optimiser's own trajectory misses; or uncertified with every reason."""
     if not misses:
         return "certified: the exact-model replay meets the terminal conditions"
-    return f"uncertified: the exact-model replay {'; '.join(misses)}"
+    if shot_misses is not None and not shot_misses:
+        return (
+            "certified by the exact shooting: the bang-bang excitation at the exact switch times, simulated on the "
+            "exact model, meets the terminal conditions and bounds without hyperextension; read the switch times and "
+            f"T from the exact line, not the mesh's trajectory, whose replay {'; '.join(misses)}"
+        )
+    also = f"; {'; '.join(shot_misses)}" if shot_misses else ""
+    return f"uncertified: the exact-model replay {'; '.join(misses)}{also}"
 
 
 def stage_lines(solution: Solution) -> list[str]:

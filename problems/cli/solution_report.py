@@ -66,13 +66,23 @@ def finish(
         summary["refinement"] = refinement.describe()
         if not refinement.certified:
             misses.append(f"misses the accuracy asked for: {refinement.reason}")
+    shot_misses = switching.misses(solution.model) if switching is not None else []
     if switching is not None:
-        summary["switching"] = switching.describe()
+        summary["switching"] = {**switching.describe(), "misses": shot_misses}
     optimum, posed = exact_optimum if exact_optimum is not None else (None, "")
     if optimum is not None:
         summary["exact_optimum"] = {"objective_description": posed, **optimum.describe()}
-    summary["certified"] = not misses
-    summary["certification"] = "; ".join(misses) if misses else "the replay meets the terminal conditions"
+    by_shooting = bool(misses) and switching is not None and not shot_misses
+    summary["certified"] = not misses or by_shooting
+    summary["certified_by"] = "replay" if not misses else "exact shooting" if by_shooting else None
+    summary["trajectory_misses"] = misses
+    summary["certification"] = (
+        "the replay meets the terminal conditions"
+        if not misses
+        else f"the exact shooting meets them; the optimiser's trajectory does not: {'; '.join(misses)}"
+        if by_shooting
+        else "; ".join(misses + shot_misses)
+    )
     if extra:
         summary.update(extra)
     quiet = bool(getattr(args, "quiet", False))
@@ -87,7 +97,7 @@ def finish(
             print(line)
         for warning in warnings:
             print(f"  warning: {warning}")
-    elif not misses:  # an uncertified optimum's stderr line says what is wrong, in one line
+    elif summary["certified"]:  # an uncertified optimum's stderr line says what is wrong, in one line
         for warning in warnings:
             print(f"kneeocp: warning: {warning}", file=sys.stderr)
     write_solution_files(args, solution, summary, quiet)
@@ -95,10 +105,12 @@ def finish(
         plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
         if not quiet:
             print(f"  plot {args.plot}")
-    print(verdict_line(misses))
-    if misses:
+    print(verdict_line(misses, shot_misses if switching is not None else None))
+    if not summary["certified"]:
+        also = f"; {'; '.join(shot_misses)}" if shot_misses else ""
         print(
-            f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}", file=sys.stderr
+            f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}{also}",
+            file=sys.stderr,
         )
         return 1
     return 0
