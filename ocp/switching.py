@@ -183,7 +183,8 @@ class ExactSwitching:
     [s], the objective, the terminal miss (state: exact value − target), the smallest limit state on the path,
     whether SLSQP converged (``success``, ``message``), the simulations it took and the seconds. ``mesh_switches``
     and ``mesh_t_final`` are the collocation solution's estimates it started from; ``finals`` the quantities the
-    objective reads, at the final time of the exact trajectory (e.g. ``{"Ft": ...}`` for a maximised ``Ft(T)``), and
+    objective reads and the terminal conditions name, at the final time of the exact trajectory (e.g.
+    ``{"Ft": ...}`` for a maximised ``Ft(T)`` or a timed one), and
     ``peaks`` their largest values over it (the peak force of an impulse, whose objective reads ``Ft`` along)."""
 
     inputs: tuple[BangBang, ...]
@@ -272,11 +273,16 @@ class _TrajectoryQuantities:
 
 
 def shoot_switches(
-    solution: Solution, problem: OcpProblem | None = None, structure: tuple[BangBang, ...] | None = None
+    solution: Solution,
+    problem: OcpProblem | None = None,
+    structure: tuple[BangBang, ...] | None = None,
+    start: ExactSwitching | None = None,
 ) -> ExactSwitching | None:
     """The exact switching times of ``solution``'s bang-bang optimum for ``problem`` (default the solution's own;
     pass the problem before the hyperextension guard backed ``φ ≥ 0`` off: the shooting runs on the exact model and
-    needs no back-off), or ``None`` when it is not bang-bang or has no switch to move."""
+    needs no back-off), or ``None`` when it is not bang-bang or has no switch to move. The shooting starts from the
+    mesh's switch times and final time, or from ``start``'s (an exact shot of the same arcs, such as the exact
+    maximum a timing problem is re-posed from); ``mesh_switches`` are the mesh's either way."""
     structure = structure if structure is not None else bang_bang_structure(solution)
     if structure is None or not any(b.switches for b in structure):
         return None
@@ -284,7 +290,11 @@ def shoot_switches(
     model = problem.model
     free = problem.free_time
     counts = [len(b.switches) for b in structure]
-    z0 = np.array([s for b in structure for s in b.switches] + ([solution.t_final] if free else []))
+    first = structure if start is None else start.inputs
+    if [b.values for b in first] != [b.values for b in structure]:
+        raise ValueError("start: an exact shot of other arcs than the solution's bang-bang structure")
+    t_start = solution.t_final if start is None else start.t_final
+    z0 = np.array([s for b in first for s in b.switches] + ([t_start] if free else []))
     scale = solution.t_final
     started = time.perf_counter()
     runs = [0]
@@ -428,14 +438,14 @@ def shoot_switches(
     if traj is None:
         miss = {n: math.nan for n in problem.terminal}
         value, min_limit = math.nan, math.nan
-        finals = {n: math.nan for n in objective.quantities()}
-        peaks = dict(finals)
+        finals = {n: math.nan for n in dict.fromkeys((*objective.quantities(), *problem.terminal))}
+        peaks = {n: math.nan for n in objective.quantities()}
         violations = {n: math.nan for n, _, _ in bounded}
     else:
         miss = {n: float(traj.value_at(n, T) - v) for n, v in problem.terminal.items()}
         value = float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
         min_limit = traj.extremum(limit, "min")[0] if limit is not None else math.nan
-        finals = {n: float(traj.value_at(n, T)) for n in objective.quantities()}
+        finals = {n: float(traj.value_at(n, T)) for n in dict.fromkeys((*objective.quantities(), *problem.terminal))}
         peaks = {n: float(traj.extremum(n, "max")[0]) for n in objective.quantities()}
         violations = dict(_excess(traj, bounded))
     return ExactSwitching(

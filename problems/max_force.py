@@ -33,6 +33,7 @@ from ocp.refine import Accuracy
 from ocp.rest import WithoutRest, initial_rest
 from ocp.solution import Solution, SolveFailed
 from ocp.solve import solve
+from ocp.switching import ExactSwitching
 
 from .settings import antagonist_free
 from .smoothing import reactivation_smoothing
@@ -225,6 +226,18 @@ def earliest_peak(
         stages=tuple(replace(st, kept=False) for st in solution.stages) + timed.stages,
         notes=(*solution.notes, *timed.notes, note),
     )
+
+
+def exact_timing(posed: OcpProblem, optimum: ExactSwitching) -> OcpProblem | None:
+    """The timing problem of :func:`earliest_peak` at the *exact* maximum: the earliest ``t_f`` at which ``Ft``
+    reaches 0.995 of ``optimum``'s ``Ft`` (the maximum of ``posed`` shot on the exact model), or ``None`` when that
+    shooting did not converge. Its exact shot is the answer that depends on neither the mesh nor the start; the
+    mesh's timing target, 0.995 of the mesh's maximum, may lie above the exact maximum (the complete model's:
+    2534.2 N against 2520.4 N), where no switching reaches it."""
+    peak = optimum.finals.get("Ft")
+    if not optimum.success or peak is None or not np.isfinite(peak):
+        return None
+    return earliest_problem(posed, peak)
 
 
 def solve_max_force(problem: OcpProblem, options: CollocationOptions | None = None) -> MultiStartResult:

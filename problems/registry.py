@@ -16,8 +16,9 @@ import numpy as np
 
 from dynamics import Burst, Control, KneeParameters, PiecewiseConstant
 from ocp import CollocationOptions, OcpProblem, Solution
+from ocp.switching import ExactSwitching
 
-from .max_force import VARIANTS, earliest_peak, guess_controls, max_tendon_force
+from .max_force import VARIANTS, earliest_peak, exact_timing, guess_controls, max_tendon_force
 from .min_time import BrakeGuess, min_time_extension, min_time_smoothing
 from .settings import ProblemSettings, antagonist_free
 
@@ -69,7 +70,10 @@ class ProblemEntry:
     ``always_multistart`` says that even one start is reported as a multi-start (max-force always was);
     ``headline`` what the studies' answer lines report; ``settle(problem, best, options)``, if set, what a solve
     does with the best start's optimum before refining it: it returns the problem to refine and its solution (the
-    max-force peak's timing, :func:`~problems.max_force.earliest_peak`).
+    max-force peak's timing, :func:`~problems.max_force.earliest_peak`); ``exact_settle(posed, optimum)``, if set,
+    the settled problem re-posed from the exact optimum of the problem as posed, which the answer's exact shooting
+    then solves (the timing at 0.995 of the exact maximum, :func:`~problems.max_force.exact_timing`; ``None``: keep
+    the settled problem).
     """
 
     name: str
@@ -81,6 +85,7 @@ class ProblemEntry:
     always_multistart: bool
     headline: Headline
     settle: Callable[[OcpProblem, Solution, CollocationOptions | None], tuple[OcpProblem, Solution]] | None = None
+    exact_settle: Callable[[OcpProblem, ExactSwitching], OcpProblem | None] | None = None
 
     def default_starts(self, variant: str) -> int:
         """The number of starts of a default solve: every one of :attr:`first_guesses`."""
@@ -139,6 +144,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
                 "peak_tendon_force", "N", "the peak tendon force", maximize=True, exact="exact_peak_tendon_force"
             ),
             settle=earliest_peak,
+            exact_settle=exact_timing,
         ),
     }
 )

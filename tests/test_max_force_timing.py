@@ -235,6 +235,13 @@ def test_the_cli_reports_the_exact_maximum_of_the_problem_as_posed(tmp_path, cap
     assert optimum["finals"]["Ft"] > record["peak_tendon_force"] / 0.995  # above the timed answer's maximum
     assert optimum["min_limit_state"] > -1e-7  # no hyperextension on the exact model
     assert "exact optimum of the problem as posed" in printed and "Ft = 5482.0" in printed
+    # the answer's own shooting times the exact maximum, not the mesh's: the earliest T at which the exact model's Ft
+    # reaches 0.995 of 5482.007 N, shot from the exact optimum's switching, so before its t_f
+    timed = record["switching"]
+    assert timed["success"] and timed["misses"] == [] and record["certified_by"] == "replay"
+    assert timed["finals"]["Ft"] == pytest.approx(0.995 * optimum["finals"]["Ft"], abs=1e-4)
+    assert timed["t_final"] < optimum["t_final"]
+    assert printed.splitlines()[0].endswith(f"T = {timed['t_final']:.4f} s, Ft(T) = 5454.6 N.")
     assert "exact_optimum" not in json.loads(_min_time_record(tmp_path))  # settling did not replace min-time
 
 
@@ -259,3 +266,33 @@ def test_an_unconverged_maximisation_reports_the_best_point_it_simulated(tmp_pat
     optimum = json.loads(out.read_text())["exact_optimum"]
     assert abs(optimum["finals"]["Ft"] - 5482.007) < 0.01
     assert optimum["success"] or "the best feasible point it simulated is reported" in optimum["message"]
+
+
+def test_the_exact_timing_is_posed_at_the_exact_maximum():
+    # problems.max_force.exact_timing: the earliest t_f at which Ft reaches 0.995 of the exact maximum (the complete
+    # model's mesh target, 0.995 of 2547 N, lies above its exact maximum of 2520.4 N: no switching reaches it); an
+    # unconverged exact maximum poses nothing
+    from dataclasses import replace
+
+    from ocp.switching import BangBang, ExactSwitching
+    from problems.max_force import exact_timing
+
+    posed = max_tendon_force("minimal")
+    shot = ExactSwitching(
+        inputs=(BangBang("n", (1.0, 0.0, 1.0), (0.2, 0.3)),),
+        t_final=0.48,
+        objective=5481.53,
+        terminal_miss={},
+        min_limit_state=0.01,
+        success=True,
+        message="Optimization terminated successfully",
+        simulations=40,
+        seconds=0.5,
+        mesh_switches=((0.2, 0.3),),
+        mesh_t_final=0.48,
+        finals={"Ft": 5482.0},
+    )
+    timing = exact_timing(posed, shot)
+    assert timing.terminal == {"Ft": pytest.approx(0.995 * 5482.0, rel=1e-15)}
+    assert timing.objective.describe() == "minimise T" and timing.bounds == posed.bounds
+    assert exact_timing(posed, replace(shot, success=False)) is None

@@ -102,13 +102,17 @@ def _switches(solution: Solution) -> str:
     return "; ".join(switch_phrase(solution, name) for name in solution.model.input_names)
 
 
-def _exact(summary: dict[str, Any]) -> str:
-    """``; exactly (bang-bang, on the exact model) at 0.2565 s, T = 0.2714 s`` when the shooting converged."""
+def _exact(summary: dict[str, Any], force: bool = False) -> str:
+    """``; exactly (bang-bang, on the exact model) at 0.2565 s, T = 0.2714 s`` when the shooting converged and
+    certifies its answer; with ``force``, also the exact ``Ft(T)`` when the shot's problem fixed it (the timed
+    max-force peak)."""
     exact = summary.get("switching")
     if not exact or not exact["success"] or exact.get("misses"):
         return ""
     times = ", ".join(f"{t:.4f}" for ts in exact["switch_times"].values() for t in ts)
-    return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s"
+    ft = exact["finals"].get("Ft") if force else None
+    at = f", Ft(T) = {ft:.1f} N" if ft is not None and math.isfinite(ft) else ""
+    return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s{at}"
 
 
 def _target_angle(solution: Solution) -> float:
@@ -139,7 +143,7 @@ def answer_line(solution: Solution, summary: dict[str, Any]) -> str:
         how = " while the leg only extends (phi_dot <= 0)" if name == "max-force-extension" else ""
         return (
             f"Peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s{how}, from rest hanging with the "
-            f"excitation n in [0, 1]; {_switches(solution)}{_exact(summary)}."
+            f"excitation n in [0, 1]; {_switches(solution)}{_exact(summary, force=True)}."
         )
     return f"{name} on {solution.model.name}: objective {solution.objective:.6g} ({summary['objective_description']})."
 

@@ -79,7 +79,7 @@ def finish(
     summary["certification"] = (
         "the replay meets the terminal conditions"
         if not misses
-        else f"the exact shooting of the bang-bang answer meets them; the optimiser's own trajectory: {'; '.join(misses)}"
+        else f"the exact shooting of the bang-bang answer meets them; the mesh's own trajectory: {'; '.join(misses)}"
         if by_shooting
         else "; ".join(misses + shot_misses)
     )
