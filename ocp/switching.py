@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -276,24 +276,47 @@ def shoot_switches(
     solution: Solution,
     problem: OcpProblem | None = None,
     structure: tuple[BangBang, ...] | None = None,
-    start: ExactSwitching | None = None,
+    fallback: ExactSwitching | None = None,
 ) -> ExactSwitching | None:
     """The exact switching times of ``solution``'s bang-bang optimum for ``problem`` (default the solution's own;
     pass the problem before the hyperextension guard backed ``φ ≥ 0`` off: the shooting runs on the exact model and
     needs no back-off), or ``None`` when it is not bang-bang or has no switch to move. The shooting starts from the
-    mesh's switch times and final time, or from ``start``'s (an exact shot of the same arcs, such as the exact
-    maximum a timing problem is re-posed from); ``mesh_switches`` are the mesh's either way."""
+    mesh's switch times and final time; when it does not converge and a ``fallback`` is given (an exact shot of the
+    same arcs: the exact maximum a timing problem is re-posed from), once more from the fallback's, and the
+    converged one (else the first) is returned with the simulations and seconds of both."""
     structure = structure if structure is not None else bang_bang_structure(solution)
     if structure is None or not any(b.switches for b in structure):
         return None
     problem = problem or solution.problem
+    first = _shoot(solution, problem, structure, structure, solution.t_final)
+    if first.success or fallback is None:
+        return first
+    if [b.values for b in fallback.inputs] != [b.values for b in structure]:
+        raise ValueError("fallback: an exact shot of other arcs than the solution's bang-bang structure")
+    second = _shoot(solution, problem, structure, fallback.inputs, fallback.t_final)
+    kept = second if second.success else first
+    return replace(
+        kept,
+        simulations=first.simulations + second.simulations,
+        seconds=first.seconds + second.seconds,
+        message=f"{kept.message} (from the exact optimum's switching: the mesh's start did not converge)"
+        if second.success
+        else f"{first.message}; from the exact optimum's switching too: {second.message}",
+    )
+
+
+def _shoot(
+    solution: Solution,
+    problem: OcpProblem,
+    structure: tuple[BangBang, ...],
+    first: tuple[BangBang, ...],
+    t_start: float,
+) -> ExactSwitching:
+    """One shooting of ``problem`` over ``structure``'s arcs from the switch times of ``first`` and ``t_start`` (see
+    :func:`shoot_switches`)."""
     model = problem.model
     free = problem.free_time
     counts = [len(b.switches) for b in structure]
-    first = structure if start is None else start.inputs
-    if [b.values for b in first] != [b.values for b in structure]:
-        raise ValueError("start: an exact shot of other arcs than the solution's bang-bang structure")
-    t_start = solution.t_final if start is None else start.t_final
     z0 = np.array([s for b in first for s in b.switches] + ([t_start] if free else []))
     scale = solution.t_final
     started = time.perf_counter()

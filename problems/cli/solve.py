@@ -189,10 +189,10 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     # settling replaced the problem (the peak's timing): also shoot the optimum of the problem as posed, and the
     # answer's shooting solves the settled problem re-posed from it (the timing at the exact maximum)
     optimum = None if args.no_exact_switching or problem is posed else shoot_switches(solution, posed)
-    start = None
+    fallback = None
     if optimum is not None and entry.exact_settle is not None and (exact := entry.exact_settle(posed, optimum)):
-        problem, start = exact, optimum  # shot from the exact optimum, whose arcs it keeps
-    switching = None if args.no_exact_switching else shoot_switches(solution, problem, start=start)
+        problem, fallback = exact, optimum  # shot from the mesh's switching, else from the exact optimum's
+    switching = None if args.no_exact_switching else shoot_switches(solution, problem, fallback=fallback)
     exact = (optimum, posed.objective.describe()) if optimum is not None else None
     return finish(
         args, solution, extra, multistart=multistart, refinement=refinement, switching=switching, exact_optimum=exact
