@@ -283,7 +283,8 @@ def shoot_switches(
     needs no back-off), or ``None`` when it is not bang-bang or has no switch to move. The shooting starts from the
     mesh's switch times and final time; when it does not converge and a ``fallback`` is given (an exact shot of the
     same arcs: the exact maximum a timing problem is re-posed from), once more from the fallback's, and the
-    converged one (else the first) is returned with the simulations and seconds of both."""
+    converged one (else the first, unless it ended without a trajectory) is returned with the simulations and
+    seconds of both."""
     structure = structure if structure is not None else bang_bang_structure(solution)
     if structure is None or not any(b.switches for b in structure):
         return None
@@ -294,7 +295,7 @@ def shoot_switches(
     if [b.values for b in fallback.inputs] != [b.values for b in structure]:
         raise ValueError("fallback: an exact shot of other arcs than the solution's bang-bang structure")
     second = _shoot(solution, problem, structure, fallback.inputs, fallback.t_final)
-    kept = second if second.success else first
+    kept = second if second.success or not math.isfinite(first.objective) else first
     return replace(
         kept,
         simulations=first.simulations + second.simulations,

@@ -79,6 +79,7 @@ CERTIFIED_COLUMNS = (
     "exact_final_time",
     "exact_miss_phi",
     "exact_miss_phi_dot",
+    "exact_final_force",
     "exact_maximum",
     "exact_maximum_converged",
     "rounds",
@@ -105,7 +106,9 @@ CERTIFIED_COLUMNS = (
 unrefined solve; its iterations and seconds are those of the solution it kept, the best start of a multi-start);
 ``replay_*`` and ``min_phi_*`` are the returned solution's (the last round's): the replay's worst deviation over the
 dense grid in tolerances and its state, its worst and final ``φ`` deviation [rad], and the dense minimum of ``φ`` on
-the optimiser's interpolant and on the replay [rad]. ``load`` is the machine's one-minute load average at the start."""
+the optimiser's interpolant and on the replay [rad]. ``exact_final_time`` and ``exact_final_force`` are the answer's
+converged exact shot (its ``T``; the timed max-force peak's ``Ft(T)``), ``certified_by`` says which certificate holds
+(``replay`` or ``exact shooting``). ``load`` is the machine's one-minute load average at the start."""
 
 REPRODUCIBLE_COLUMNS = (
     "model",
@@ -242,6 +245,7 @@ def certify(problem: str, model: str) -> dict[str, Any]:
             exact_final_time=_num(exact["t_final"]),
             exact_miss_phi=_num(exact["terminal_miss"].get("phi")),
             exact_miss_phi_dot=_num(exact["terminal_miss"].get("phi_dot")),
+            exact_final_force=_num(exact["finals"].get("Ft")),
         )
     return row
 

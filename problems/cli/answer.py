@@ -115,6 +115,19 @@ def _exact(summary: dict[str, Any], force: bool = False) -> str:
     return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s{at}"
 
 
+def _exact_maximum(summary: dict[str, Any]) -> str:
+    """``; the exact maximum (bang-bang, shot on the exact model): Ft = 2520.4 N at t_f = 0.4835 s, switches at ...``
+    when the posed problem's exact optimum is what certifies the answer (the timing's own shooting did not)."""
+    optimum = summary.get("exact_optimum")
+    if summary.get("certified_by") != "exact optimum" or not optimum or "Ft" not in optimum["finals"]:
+        return ""
+    times = ", ".join(f"{t:.4f}" for ts in optimum["switch_times"].values() for t in ts)
+    return (
+        f"; the exact maximum (bang-bang, shot on the exact model): Ft = {optimum['finals']['Ft']:.1f} N at "
+        f"t_f = {optimum['t_final']:.4f} s, switches at {times} s"
+    )
+
+
 def _target_angle(solution: Solution) -> float:
     """The user's ``φ(T)``: the problem's terminal value, unless the guard raised it to its back-off."""
     target = float(solution.problem.terminal.get("phi", 0.0))
@@ -143,24 +156,9 @@ def answer_line(solution: Solution, summary: dict[str, Any]) -> str:
         how = " while the leg only extends (phi_dot <= 0)" if name == "max-force-extension" else ""
         return (
             f"Peak quadriceps tendon force {peak:.0f} N at {t_peak:.3g} s{how}, from rest hanging with the "
-            f"excitation n in [0, 1]; {_switches(solution)}{_exact(summary, force=True)}."
+            f"excitation n in [0, 1]; {_switches(solution)}{_exact(summary, force=True)}{_exact_maximum(summary)}."
         )
     return f"{name} on {solution.model.name}: objective {solution.objective:.6g} ({summary['objective_description']})."
-
-
-def verdict_line(misses: list[str], shot_misses: list[str] | None = None) -> str:
-    """The last line: certified by the replay; or by the exact shooting of a bang-bang optimum (``shot_misses``
-    empty) while the optimiser's own trajectory misses; or uncertified with every reason."""
-    if not misses:
-        return "certified: the exact-model replay meets the terminal conditions"
-    if shot_misses is not None and not shot_misses:
-        return (
-            "certified by the exact shooting: the bang-bang excitation at the exact switch times, simulated on the "
-            "exact model, meets the terminal conditions and bounds without hyperextension; read the switch times and "
-            f"T from the exact line, not the mesh's trajectory, whose replay {'; '.join(misses)}"
-        )
-    also = f"; {'; '.join(shot_misses)}" if shot_misses else ""
-    return f"uncertified: the exact-model replay {'; '.join(misses)}{also}"
 
 
 def stage_lines(solution: Solution) -> list[str]:

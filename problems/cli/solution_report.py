@@ -32,8 +32,8 @@ from .answer import (
     replay_warning,
     stage_lines,
     switching_lines,
-    verdict_line,
 )
+from .verdict import verdict
 
 
 def finish(
@@ -48,7 +48,7 @@ def finish(
     """Replay ``solution``, print its report, and write ``--save``, ``--json``, ``--sto`` and ``--plot`` when asked.
 
     The report's first line is the answer in words (:func:`~problems.cli.answer.answer_line`), its last the
-    verdict (:func:`~problems.cli.answer.verdict_line`); between them the solver's record, the replay, each IPOPT
+    verdict (:class:`~problems.cli.verdict.Verdict`); between them the solver's record, the replay, each IPOPT
     stage in one line and the notes that explain what may read as a worry. With ``--quiet`` only the first and
     last lines are printed (the warnings of a certified optimum go to stderr).
 
@@ -66,23 +66,17 @@ def finish(
         summary["refinement"] = refinement.describe()
         if not refinement.certified:
             misses.append(f"misses the accuracy asked for: {refinement.reason}")
-    shot_misses = switching.misses(solution.model) if switching is not None else []
-    if switching is not None:
-        summary["switching"] = {**switching.describe(), "misses": shot_misses}
     optimum, posed = exact_optimum if exact_optimum is not None else (None, "")
+    judged = verdict(misses, switching, optimum, solution.model)
+    if switching is not None:
+        summary["switching"] = {**switching.describe(), "misses": list(judged.shot or ())}
     if optimum is not None:
-        summary["exact_optimum"] = {"objective_description": posed, **optimum.describe()}
-    by_shooting = bool(misses) and switching is not None and not shot_misses
-    summary["certified"] = not misses or by_shooting
-    summary["certified_by"] = "replay" if not misses else "exact shooting" if by_shooting else None
-    summary["trajectory_misses"] = misses
-    summary["certification"] = (
-        "the replay meets the terminal conditions"
-        if not misses
-        else f"the exact shooting of the bang-bang answer meets them; the mesh's own trajectory: {'; '.join(misses)}"
-        if by_shooting
-        else "; ".join(misses + shot_misses)
-    )
+        summary["exact_optimum"] = {
+            "objective_description": posed,
+            **optimum.describe(),
+            "misses": list(judged.optimum or ()),
+        }
+    summary.update(judged.describe())
     if extra:
         summary.update(extra)
     quiet = bool(getattr(args, "quiet", False))
@@ -105,13 +99,9 @@ def finish(
         plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
         if not quiet:
             print(f"  plot {args.plot}")
-    print(verdict_line(misses, shot_misses if switching is not None else None))
-    if not summary["certified"]:
-        also = f"; {'; '.join(shot_misses)}" if shot_misses else ""
-        print(
-            f"kneeocp: uncertified: {solution.status}, but the exact-model replay {'; '.join(misses)}{also}",
-            file=sys.stderr,
-        )
+    print(judged.line())
+    if not judged.certified:
+        print(f"kneeocp: uncertified: {solution.status}, but the exact-model replay {judged.words()}", file=sys.stderr)
         return 1
     return 0
 
