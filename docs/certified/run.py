@@ -520,8 +520,15 @@ def certified_tables() -> str:
                 r["wall_seconds"],
             ]
             out.append("| " + " | ".join(cells) + " |")
-        shot = [f"- {LABEL[r['model']]}: {r['reason']}" for r in mine if r.get("certified_by") == "exact shooting"]
-        out += ["", "Certified by the exact shooting; the mesh's own trajectory:", "", *shot] if shot else []
+        for by, heading in (
+            ("exact shooting", "Certified by the exact shooting of the answer; the mesh's own trajectory:"),
+            (
+                "exact optimum",
+                "Certified by the exact optimum of the problem as posed; the answer's shooting and trajectory:",
+            ),
+        ):
+            held = [f"- {LABEL[r['model']]}: {r['reason']}" for r in mine if r.get("certified_by") == by]
+            out += ["", heading, "", *held] if held else []
         reasons = [f"- {LABEL[r['model']]}: {r['reason']}" for r in mine if r["certified"] != "True"]
         out += ["", "Not certified, and why:", "", *reasons] if reasons else []
         out.append("")
@@ -530,10 +537,13 @@ def certified_tables() -> str:
 
 def _verdict(row: dict[str, str]) -> str:
     """A row's certified cell: ``yes`` (by the replay), ``yes, exact shot`` (by the exact shooting of its bang-bang
-    answer, while the mesh's trajectory misses) or ``no``."""
+    answer, while the mesh's trajectory misses), ``yes, exact optimum`` (by the posed problem's exact optimum) or
+    ``no``."""
     if row["certified"] != "True":
         return "no"
-    return "yes, exact shot" if row.get("certified_by") == "exact shooting" else "yes"
+    return {"exact shooting": "yes, exact shot", "exact optimum": "yes, exact optimum"}.get(
+        row.get("certified_by"), "yes"
+    )
 
 
 def _reproducible_block(intro: str, fields: list[str], headings: list[str]) -> list[str]:
