@@ -1,11 +1,12 @@
 """An optimum's initial rest, and a warm start with it cut off.
 
-From the hanging rest, waiting does not change what the leg can do next: the rest is an equilibrium of every
-model under a silent input. A free-final-time optimum may therefore begin with a stretch at rest of any length,
-and the transcription, whose mesh is a fixed set of fractions of ``T``, uses that stretch to move the motion's
-transients to where its intervals suit them (docs/decisions.md#max-force-timing). :func:`initial_rest` measures
-the stretch; :class:`WithoutRest` starts a solve from the optimum with it cut off, so that the motion begins at
-``t = 0`` and an adapted mesh follows it from there.
+From the hanging rest, waiting does not change what the leg can do next: the rest is nearly an equilibrium of every
+model under a silent input (each drifts from it by about 1e-4 rad over 0.2 s, ``φ̇`` up to 7e-4 rad/s, smoothed or
+exact; docs/decisions.md#shot-certificate). A free-final-time optimum may therefore begin with a stretch at rest of
+any length, and the transcription, whose mesh is a fixed set of fractions of ``T``, uses that stretch to move the
+motion's transients to where its intervals suit them (docs/decisions.md#max-force-timing). :func:`initial_rest`
+measures the stretch; :class:`WithoutRest` starts a solve from the optimum with it cut off, so that the motion
+begins at ``t = 0`` and an adapted mesh follows it from there.
 """
 
 from __future__ import annotations

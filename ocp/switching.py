@@ -43,10 +43,12 @@ runs at a bound belong to a switch window."""
 HYPEREXTENSION = 1e-7
 """How far [rad] below 0 the exact model's limit state may go on the shooting's path (its integration noise)."""
 
-BOUND_SLACK = 1e-7
+BOUND_SLACK = 1e-6
 """How far, in the quantity's scale, the exact model may pass one of the problem's path bounds (the max-force
 extension's ``φ̇ ≤ 0``) on the shooting's path: SLSQP holds each bound with this slack, so that a bound the motion
-starts on (``φ̇ = 0`` at rest) is not an active constraint of zero gradient."""
+starts on (``φ̇ = 0`` at rest) is not an active constraint of zero gradient. The exact models drift from the
+hanging rest before a force builds (the complete model under full excitation from ``t = 0``: ``φ̇`` up to 1.03e-6
+rad/s, 1.03e-7 of its scale), so a slack of 1e-7 made its extension infeasible (docs/decisions.md#shot-certificate)."""
 
 ROOT_TOLERANCE = 1e-9
 """Terminal residuals (in units of each state's scale) below which the root counts as found even when MINPACK
@@ -280,30 +282,58 @@ def shoot_switches(
 ) -> ExactSwitching | None:
     """The exact switching times of ``solution``'s bang-bang optimum for ``problem`` (default the solution's own;
     pass the problem before the hyperextension guard backed ``φ ≥ 0`` off: the shooting runs on the exact model and
-    needs no back-off), or ``None`` when it is not bang-bang or has no switch to move. The shooting starts from the
-    mesh's switch times and final time; when it does not converge and a ``fallback`` is given (an exact shot of the
-    same arcs: the exact maximum a timing problem is re-posed from), once more from the fallback's, and the
-    converged one (else the first, unless it ended without a trajectory) is returned with the simulations and
-    seconds of both."""
+    needs no back-off), or ``None`` when it is not bang-bang or has nothing to move (no switch and a fixed final time;
+    with a free final time and constant inputs, ``T`` alone is shot).
+
+    The shooting starts from the mesh's switch times and final time. When that does not converge it starts again,
+    in turn: from a ``fallback``'s (an exact shot of the same arcs: the exact maximum a timing problem is re-posed
+    from), then, when every input starts off and a free final time allows it, with the initial off arcs cut (every
+    switch and ``T`` moved earlier by the first switch, that arc collapsed: the hanging rest is not quite an
+    equilibrium of the exact model, so a wait there can break a path bound such as the max-force extension's
+    ``φ̇ ≤ 0``). The first converged shot is returned, else the first with a trajectory, with the simulations and
+    seconds of all."""
     structure = structure if structure is not None else bang_bang_structure(solution)
-    if structure is None or not any(b.switches for b in structure):
-        return None
     problem = problem or solution.problem
-    first = _shoot(solution, problem, structure, structure, solution.t_final)
-    if first.success or fallback is None:
-        return first
-    if [b.values for b in fallback.inputs] != [b.values for b in structure]:
+    if structure is None or not (any(b.switches for b in structure) or problem.free_time):
+        return None
+    if fallback is not None and [b.values for b in fallback.inputs] != [b.values for b in structure]:
         raise ValueError("fallback: an exact shot of other arcs than the solution's bang-bang structure")
-    second = _shoot(solution, problem, structure, fallback.inputs, fallback.t_final)
-    kept = second if second.success or not math.isfinite(first.objective) else first
+    starts = [("the mesh's switching", structure, solution.t_final)]
+    if fallback is not None:
+        starts.append(("the exact optimum's switching", fallback.inputs, fallback.t_final))
+    rest = _leading_off(structure, input_bounds(problem)[0])
+    if problem.free_time and rest > 0.0:
+        cut = tuple(replace(b, switches=tuple(max(t - rest, 0.0) for t in b.switches)) for b in structure)
+        starts.append(("the mesh's switching without its initial off arcs", cut, solution.t_final - rest))
+    shots: list[ExactSwitching] = []
+    for _, first, t_start in starts:
+        shots.append(_shoot(solution, problem, structure, first, t_start))
+        if shots[-1].success:
+            break
+    if len(shots) == 1:
+        return shots[0]
+    converged = [i for i, shot in enumerate(shots) if shot.success]
+    simulated = [i for i, shot in enumerate(shots) if math.isfinite(shot.objective)]
+    k = (converged or simulated or [0])[0]
+    tried = "; ".join(f"from {starts[i][0]}: {shot.message}" for i, shot in enumerate(shots) if i != k)
     return replace(
-        kept,
-        simulations=first.simulations + second.simulations,
-        seconds=first.seconds + second.seconds,
-        message=f"{kept.message} (from the exact optimum's switching: the mesh's start did not converge)"
-        if second.success
-        else f"{first.message}; from the exact optimum's switching too: {second.message}",
+        shots[k],
+        simulations=sum(shot.simulations for shot in shots),
+        seconds=sum(shot.seconds for shot in shots),
+        message=f"{shots[k].message} (from {starts[k][0]}; {tried})",
     )
+
+
+def _leading_off(structure: tuple[BangBang, ...], lows: np.ndarray) -> float:
+    """How long [s] every input stays at its lower bound from ``t = 0``: the earliest first switch of the inputs
+    whose first arc is off (0 when some input starts above its lower bound, or none switches)."""
+    firsts = []
+    for b, lo in zip(structure, lows, strict=True):
+        if abs(b.values[0] - lo) > BOUND_TOLERANCE:
+            return 0.0
+        if b.switches:
+            firsts.append(b.switches[0])
+    return min(firsts) if firsts else 0.0
 
 
 def _shoot(
@@ -343,18 +373,15 @@ def _shoot(
             z = zs * scale
             parts, T = unpack(z)
             breakpoints = [np.concatenate([[0.0], s, [T]]) for s in parts]
-            if not all(np.all(np.diff(t) > 0.0) for t in breakpoints) or not lowest_T <= T <= highest_T:
-                # switches out of order or outside (0, T), or T outside the problem's range: no such control (SLSQP's
+            if not all(np.all(np.diff(t) >= 0.0) for t in breakpoints) or not lowest_T <= T <= highest_T:
+                # switches out of order or outside [0, T], or T outside the problem's range: no such control (SLSQP's
                 # order constraints keep it away; a step of a maximisation once asked for T = 3267 s, a trajectory of
                 # 4 million points that filled the memory)
                 cache[key] = (None, T)
                 return cache[key]
             runs[0] += 1
             try:
-                controls = {
-                    b.name: PiecewiseConstant(t, np.array(b.values))
-                    for b, t in zip(structure, breakpoints, strict=True)
-                }
+                controls = {b.name: _arcs(t, b.values) for b, t in zip(structure, breakpoints, strict=True)}
                 traj = simulate(
                     model,
                     problem.params,
@@ -488,6 +515,15 @@ def _shoot(
         peaks=peaks,
         bound_violations=violations,
     )
+
+
+def _arcs(breakpoints: np.ndarray, values: tuple[float, ...]) -> PiecewiseConstant:
+    """The piecewise-constant input of ``values`` between ``breakpoints``, an arc of zero length left out: SLSQP may
+    put a switch on its bound (``0``, or the next switch), which collapses an arc (the complete model's max-force
+    extension: its mesh optimum waits 0.146 s at rest, a wait the exact model's ``φ̇ ≤ 0`` does not allow)."""
+    keep = np.diff(breakpoints) > 0.0
+    t = np.concatenate([breakpoints[:-1][keep], breakpoints[-1:]])
+    return PiecewiseConstant(t, np.asarray(values, dtype=float)[keep])
 
 
 def _path_bounds(problem: OcpProblem) -> list[tuple[str, float | None, float | None]]:

@@ -1,11 +1,11 @@
 """Maximum tendon force: the largest tendon force a neural input can produce from rest hanging, never
 hyperextending (the thesis' second open question, Chapter VIII).
 
-The peak's timing is made unique in two solves: the multi-start maximises ``Ft(t_f)`` at a free ``t_f``; since
-the hanging rest is an equilibrium, that maximum can be reached after any wait at rest, and the mesh uses the wait
-to move the motion's transients where its intervals suit them. :func:`earliest_peak` then cuts the optimum's wait
-off and solves for the earliest ``t_f`` at which ``Ft`` reaches ``1 − EARLIEST_SHARE`` of that maximum, a minimum
-time no wait can shorten (docs/decisions.md#max-force-timing)."""
+The peak's timing is made unique in two solves: the multi-start maximises ``Ft(t_f)`` at a free ``t_f``; since the
+hanging rest is (nearly) an equilibrium, that maximum can be reached after any wait at rest, and the mesh uses the
+wait to move the motion's transients where its intervals suit them. :func:`earliest_peak` then cuts the optimum's
+wait off and solves for the earliest ``t_f`` at which ``Ft`` reaches ``1 − EARLIEST_SHARE`` of that maximum, a
+minimum time no wait can shorten (docs/decisions.md#max-force-timing)."""
 
 from __future__ import annotations
 
@@ -41,10 +41,10 @@ from .smoothing import reactivation_smoothing
 VARIANTS = ("peak", "extension", "impulse")
 
 TIE_WEIGHT = 1.0
-"""[N/s] The peak is ``Ft(t_f)`` at a free ``t_f``; because the hanging rest is an equilibrium, waiting does not
-change the reachable peak, so ``t_f`` is not unique. The first solve maximises ``Ft(t_f) − 1 N/s · t_f``; that
-tie-break is too weak to remove a wait the mesh exploits (measured: no weight from 1 to 3000 N/s does from every
-start), so the timing is made unique by :func:`earliest_peak`."""
+"""[N/s] The peak is ``Ft(t_f)`` at a free ``t_f``; because the hanging rest is (nearly) an equilibrium, waiting
+does not change the reachable peak, so ``t_f`` is not unique. The first solve maximises ``Ft(t_f) − 1 N/s · t_f``;
+that tie-break is too weak to remove a wait the mesh exploits (measured: no weight from 1 to 3000 N/s does from
+every start), so the timing is made unique by :func:`earliest_peak`."""
 
 EARLIEST_SHARE = 5e-3
 """The peak's timing: :func:`earliest_peak` finds the earliest ``t_f`` at which ``Ft`` reaches ``1 − 5e-3`` of the

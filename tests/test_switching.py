@@ -268,8 +268,8 @@ def test_a_path_bound_is_checked_on_the_exact_shot(coarse_minimal):
 
 def test_what_keeps_a_shot_from_certifying_its_answer(coarse_minimal):
     # ExactSwitching.misses: the terminal conditions within the replay's tolerances (phi 1e-4 rad, phi_dot 0.05 rad/s,
-    # ocp.replay.CERTIFY_TOLERANCE), the limit state above -1e-7 rad and each path bound within 1e-7 of its scale
-    # (phi_dot: 10 rad/s, so 1e-6 rad/s)
+    # ocp.replay.CERTIFY_TOLERANCE), the limit state above -1e-7 rad and each path bound within 1e-6 of its scale
+    # (phi_dot: 10 rad/s, so 1e-5 rad/s; ocp.switching.BOUND_SLACK)
     from dataclasses import replace
 
     _, solution, shot = coarse_minimal
@@ -280,10 +280,97 @@ def test_what_keeps_a_shot_from_certifying_its_answer(coarse_minimal):
         "the exact shot misses phi(T) by 0.0002 (tolerance 0.0001)"
     ]
     assert replace(shot, min_limit_state=-2e-7).misses(model) == ["the exact shot's phi goes to -2e-07"]
-    assert replace(shot, bound_violations={"phi_dot": 9e-7}).misses(model) == []
-    assert replace(shot, bound_violations={"phi_dot": 2e-6}).misses(model) == [
-        "the exact shot's phi_dot passes its bound by 2e-06 rad/s"
+    assert replace(shot, bound_violations={"phi_dot": 9e-6}).misses(model) == []
+    assert replace(shot, bound_violations={"phi_dot": 2e-5}).misses(model) == [
+        "the exact shot's phi_dot passes its bound by 2e-05 rad/s"
     ]
     assert replace(shot, success=False, message="Iteration limit").misses(model) == [
         "the exact shooting did not converge (Iteration limit)"
     ]
+
+
+def test_an_arc_of_zero_length_is_left_out_of_the_shot_input():
+    # SLSQP may put a switch on its bound: at 0 (the arc before it collapses) or on the next switch
+    from ocp.switching import _arcs
+
+    control = _arcs(np.array([0.0, 0.0, 0.1, 0.1, 0.2]), (0.0, 1.0, 0.0, 1.0))
+    assert control.t.tolist() == [0.0, 0.1, 0.2] and control.values.tolist() == [1.0, 1.0]
+
+
+def test_the_initial_off_arcs_last_until_the_first_switch_of_inputs_that_start_off():
+    from ocp.switching import BangBang, _leading_off
+
+    lows = np.array([0.0, 0.0])
+    off_then_on = (BangBang("n", (0.0, 1.0), (0.038,)), BangBang("n_h", (0.0, 1.0, 0.0), (0.05, 0.07)))
+    assert _leading_off(off_then_on, lows) == 0.038
+    assert _leading_off((BangBang("n", (1.0, 0.0), (0.2,)),), lows[:1]) == 0.0  # starts on: no wait
+    assert _leading_off((BangBang("n", (0.0,), ()),), lows[:1]) == 0.0  # never switches
+
+
+def test_an_unconverged_shot_starts_again_without_its_initial_off_arcs(monkeypatch):
+    # the complete model's max-force extension waits 0.146 s at rest on the mesh, which the exact model's drift
+    # from rest turns into phi_dot > 0 (docs/decisions.md#shot-certificate): when the mesh's start does not converge,
+    # the shooting starts again with every switch and T moved earlier by the wait (the off arc collapsed)
+    from dataclasses import replace
+
+    import ocp.switching as switching
+
+    problem, solution, shot = _coarse()
+    wait = (switching.BangBang("n", (0.0, 1.0, 0.0), (0.04, 0.2)),)
+    starts = []
+
+    def fake(solution, problem, structure, first, t_start):
+        starts.append(([b.switches for b in first], t_start))
+        return replace(shot, success=len(starts) == 2, message=f"try {len(starts)}", simulations=10, seconds=0.5)
+
+    monkeypatch.setattr(switching, "_shoot", fake)
+    result = switching.shoot_switches(solution, problem, structure=wait)
+    assert starts == [([(0.04, 0.2)], solution.t_final), ([(0.0, pytest.approx(0.16))], solution.t_final - 0.04)]
+    assert result.success and result.simulations == 20 and result.seconds == 1.0
+    assert (
+        result.message
+        == "try 2 (from the mesh's switching without its initial off arcs; from the mesh's switching: try 1)"
+    )
+
+
+def _coarse():
+    problem = min_time_extension("minimal")
+    solution = solve(problem, CollocationOptions(n_intervals=20, ipopt=IpoptSettings(print_level=0)))
+    return problem, solution, shoot_switches(solution, problem)
+
+
+@pytest.fixture(scope="module")
+def extension_optima():
+    """The max-force extension on 40 intervals from a burst that waits 0.05 s: the reduced model keeps n = 1
+    throughout, the minimal model waits 38 ms at rest (free on the smoothed model)."""
+    from dynamics import Burst
+    from problems.max_force import max_tendon_force
+
+    out = {}
+    for model in ("minimal", "reduced"):
+        problem = max_tendon_force(model, variant="extension")
+        options = CollocationOptions(n_intervals=40, ipopt=IpoptSettings(print_level=0))
+        out[model] = problem, solve(problem, options, Burst(0.05, 0.3))
+    return out
+
+
+def test_a_constant_input_with_a_free_final_time_shoots_its_final_time(extension_optima):
+    # the reduced model's extension optimum keeps n = 1 throughout: only T is shot; measured T 0.018220 s against the
+    # mesh's 0.018198 s, Ft(T) 1574.555 N against 1574.542 N, phi_dot <= 0 held to 1.2e-7 rad/s
+    problem, solution = extension_optima["reduced"]
+    exact = shoot_switches(solution, problem)
+    assert exact is not None and exact.success and exact.misses(problem.model) == []
+    assert exact.switch_times == {"n": ()} and abs(exact.t_final - solution.t_final) < 1e-4
+    assert exact.finals["Ft"] >= solution.output("Ft", np.array([solution.t_final]))[0] - 1e-3
+
+
+def test_a_wait_at_rest_shrinks_under_the_exact_extension_bound(extension_optima):
+    # the minimal model's mesh optimum switches on at 38 ms; on the exact model, phi_dot <= 0 (within 1e-5 rad/s)
+    # lets it wait 1.7 ms at most, and the peak still comes 2.73 ms after the switch (the burst's own peak, 2190.7 N)
+    problem, solution = extension_optima["minimal"]
+    assert bang_bang_structure(solution)[0].switches[0] > 0.03
+    exact = shoot_switches(solution, problem)
+    assert exact is not None and exact.success and exact.misses(problem.model) == []
+    (switch,) = exact.switch_times["n"]
+    assert switch < 0.005 and exact.t_final - switch == pytest.approx(0.00273, abs=5e-5)
+    assert exact.finals["Ft"] == pytest.approx(2190.71, abs=0.05)

@@ -112,6 +112,8 @@ def _exact(summary: dict[str, Any], force: bool = False) -> str:
     times = ", ".join(f"{t:.4f}" for ts in exact["switch_times"].values() for t in ts)
     ft = exact["finals"].get("Ft") if force else None
     at = f", Ft(T) = {ft:.1f} N" if ft is not None and math.isfinite(ft) else ""
+    if not times:  # constant inputs: only T was shot
+        return f"; exactly (shot on the exact model) T = {exact['t_final']:.4f} s{at}"
     return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s{at}"
 
 
@@ -295,6 +297,7 @@ def switching_lines(switching: ExactSwitching | None) -> list[str]:
         parts.append(f"{bang.name} {arcs} at {at} s (mesh estimate {was} s)")
     miss = ", ".join(f"{n} {v:.1e}" for n, v in switching.terminal_miss.items())
     status = "" if switching.success else f"; NOT converged: {switching.message}"
+    parts = parts or ["no switch (" + ", ".join(f"{b.name} = {b.values[0]:g}" for b in switching.inputs) + ")"]
     return [
         f"exact switching (bang-bang; shooting on the exact model): {'; '.join(parts)}; T = {switching.t_final:.6f} s "
         f"(mesh {switching.mesh_t_final:.6f} s); terminal miss {miss or 'none'}{status}",
