@@ -227,6 +227,22 @@ class ExactSwitching:
             "mesh_t_final": self.mesh_t_final,
         }
 
+    def trajectory(self, problem: OcpProblem) -> Trajectory:
+        """The exact model's trajectory under this shot's ideal bang-bang inputs, from ``problem``'s initial state
+        to the shot's final time (the simulation the shooting ended on, for a figure)."""
+        model = problem.model
+        controls = {b.name: _arcs(np.array([0.0, *b.switches, self.t_final]), b.values) for b in self.inputs}
+        return simulate(
+            model,
+            problem.params,
+            Inputs(model.input_names, controls),
+            self.t_final,
+            problem.initial_state(),
+            rtol=1e-10,
+            atol_scale=1e-11,
+            smoothing=None,
+        )
+
     def misses(self, model: Any) -> list[str]:
         """What keeps this shot from certifying its problem's answer, in words (empty: it certifies it). The shot's
         control is the ideal bang-bang one simulated on the exact model, so its trajectory is the exact model's by

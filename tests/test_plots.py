@@ -307,8 +307,8 @@ def test_simulate_and_solve_pass_degrees_and_the_title(
         seen["simulate"] = kw
         return Path(path)
 
-    def solution(sol: Any, report: Any, path: Any, degrees: bool = False) -> Path:
-        seen["solve"] = degrees
+    def solution(sol: Any, report: Any, path: Any, degrees: bool = False, exact: Any = None) -> Path:
+        seen["solve"], seen["exact"] = degrees, exact
         return Path(path)
 
     monkeypatch.setattr("problems.cli.simulate.plot_trajectory", trajectory)
@@ -318,6 +318,11 @@ def test_simulate_and_solve_pass_degrees_and_the_title(
     args = ["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--plot", str(tmp_path / "m.png")]
     assert main([*args, "--degrees"]) == 0 and seen["solve"] is True
     assert main(args) == 0 and seen["solve"] is False
+    assert seen["exact"] is None  # certified by its replay: no exact curve
+    # trapezoidal on 20 intervals: certified by the exact shooting, so the figure gets the exact switching's curve
+    assert main([*args, "--scheme", "trapezoidal"]) == 0
+    what, traj = seen["exact"]
+    assert what == "exact switching" and abs(traj.value_at("phi", traj.t[-1])) < 1e-8
 
 
 # ------------------------------------------------------------------------------------------------ track
@@ -336,3 +341,23 @@ def test_tracking_figure_title_units_and_degrees(solutions: dict[str, Solution])
     assert "a (replay, exact model)" in [ln.get_label() for ln in rad.axes[1].lines]
     _assert_units(rad)
     _assert_units(deg)
+
+
+def test_the_exact_shot_is_drawn_when_it_certifies_the_answer(complete: tuple[Solution, ReplayReport]) -> None:
+    # the exact switching's trajectory (ExactSwitching.trajectory) over phi, phi_dot and Ft, dotted: it ends at the
+    # exact T (the complete min-time optimum on 20 intervals: the shot's T within 1e-3 s of the mesh's)
+    from ocp.switching import shoot_switches
+
+    sol, rep = complete
+    shot = shoot_switches(sol, sol.problem)
+    assert shot is not None and shot.success
+    traj = shot.trajectory(sol.problem)
+    assert traj.t[-1] == pytest.approx(shot.t_final, rel=1e-12) and abs(shot.t_final - sol.t_final) < 1e-3
+    assert abs(traj.value_at("phi", shot.t_final)) < 1e-8  # the exact model reaches full extension
+    fig = solution_figure(sol, rep, exact=("exact switching", traj))
+    for ax in (fig.axes[0], fig.axes[1], fig.axes[3]):
+        (line,) = [ln for ln in ax.lines if ln.get_label() == "exact switching (exact model)"]
+        assert line.get_linestyle() == ":" and line.get_xdata()[-1] == pytest.approx(shot.t_final, rel=1e-12)
+    labels = [t.get_text() for t in fig.axes[3].get_legend().get_texts()]
+    assert "exact switching (exact model)" in labels
+    assert not any(ln.get_label().startswith("exact") for ln in solution_figure(sol, rep).axes[0].lines)

@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from dynamics import SimulationFailed, Trajectory
 from ocp import Solution, SolveFailed, replay
 from ocp.multistart import MultiStartResult
 from ocp.refine import Refinement
@@ -33,7 +34,7 @@ from .answer import (
     stage_lines,
     switching_lines,
 )
-from .verdict import verdict
+from .verdict import Verdict, verdict
 
 
 def finish(
@@ -96,7 +97,8 @@ def finish(
             print(f"kneeocp: warning: {warning}", file=sys.stderr)
     write_solution_files(args, solution, summary, quiet)
     if args.plot:
-        plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False))
+        exact = _exact_curve(judged, switching, optimum, solution)
+        plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False), exact=exact)
         if not quiet:
             print(f"  plot {args.plot}")
     print(judged.line())
@@ -104,6 +106,20 @@ def finish(
         print(f"kneeocp: uncertified: {solution.status}, but the exact-model replay {judged.words()}", file=sys.stderr)
         return 1
     return 0
+
+
+def _exact_curve(
+    judged: Verdict, switching: ExactSwitching | None, optimum: ExactSwitching | None, solution: Solution
+) -> tuple[str, Trajectory] | None:
+    """The exact shot the figure adds when it certifies the answer (the mesh's trajectory does not), labelled."""
+    shot = {"exact shooting": (switching, "exact switching"), "exact optimum": (optimum, "exact optimum")}
+    found = shot.get(judged.by or "")
+    if found is None or found[0] is None:
+        return None
+    try:
+        return found[1], found[0].trajectory(solution.problem)
+    except SimulationFailed:
+        return None
 
 
 def write_solution_files(args: argparse.Namespace, solution: Solution, summary: dict[str, Any], quiet: bool) -> None:

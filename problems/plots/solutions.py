@@ -9,6 +9,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from dynamics import Trajectory
 from ocp.replay import CERTIFY_TOLERANCE, ReplayReport
 from ocp.solution import Solution
 
@@ -97,9 +98,16 @@ def _replay_error(ax: Axes, solution: Solution, report: ReplayReport, degrees: b
     ax.legend(fontsize=8, loc="lower right")
 
 
-def solution_figure(solution: Solution, report: ReplayReport | None, degrees: bool = False) -> Figure:
+def solution_figure(
+    solution: Solution,
+    report: ReplayReport | None,
+    degrees: bool = False,
+    exact: tuple[str, Trajectory] | None = None,
+) -> Figure:
     """φ, φ̇, n and a, Ft and the replay error over time; the replay (exact model) drawn over the optimum; the
-    inputs' switch times marked; angles in degrees with ``degrees``."""
+    inputs' switch times marked; angles in degrees with ``degrees``. ``exact`` (its label and trajectory) adds the
+    exact model under the exact switch times, dotted, when the exact shooting certifies the answer
+    (docs/decisions.md#shot-certificate)."""
     t = solution.dense_times()
     fig = Figure(figsize=(8, 11), layout="constrained")
     axes = fig.subplots(5, 1, sharex=True)
@@ -109,10 +117,15 @@ def solution_figure(solution: Solution, report: ReplayReport | None, degrees: bo
         ax.plot(t, shown(name, solution.output(name, t), degrees), lw=2, label="optimum (smoothed model)")
         if rep is not None:
             ax.plot(rep.t, shown(name, rep[name], degrees), "--", lw=1.2, label="replay (exact model)")
+        if exact is not None:
+            what, traj = exact
+            ax.plot(traj.t, shown(name, traj[name], degrees), ":", lw=1.8, color="C3", label=f"{what} (exact model)")
         ax.set_ylabel(label(name, degrees))
         ax.grid(alpha=GRID_ALPHA)
     axes[0].axhline(0.0, color="k", lw=0.8)
     axes[0].legend(fontsize=8)
+    if exact is not None:
+        axes[3].legend(fontsize=8)
     if "Ft_h" in solution.model.quantity_names:  # the antagonist's tendon force beside the quadriceps'
         axes[3].plot(t, solution.output("Ft_h", t), ":", lw=2, label="Ft_h, hamstrings (optimum)")
         axes[3].set_ylabel("Ft, Ft_h [N]")
@@ -133,9 +146,15 @@ def solution_figure(solution: Solution, report: ReplayReport | None, degrees: bo
     return fig
 
 
-def plot_solution(solution: Solution, report: ReplayReport | None, path: str | Path, degrees: bool = False) -> Path:
+def plot_solution(
+    solution: Solution,
+    report: ReplayReport | None,
+    path: str | Path,
+    degrees: bool = False,
+    exact: tuple[str, Trajectory] | None = None,
+) -> Path:
     """:func:`solution_figure` written at ``path`` (its extension names the format)."""
-    return save_figure(solution_figure(solution, report, degrees), path)
+    return save_figure(solution_figure(solution, report, degrees, exact), path)
 
 
 def _display_label(label_: str, sol: Solution) -> str:
