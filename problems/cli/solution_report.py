@@ -53,13 +53,13 @@ def finish(
     stage in one line and the notes that explain what may read as a worry. With ``--quiet`` only the first and
     last lines are printed (the warnings of a certified optimum go to stderr).
 
-    An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE` is
-    *uncertified*: the verdict says so, a line ``kneeocp: uncertified: ...`` goes to stderr, the JSON has
-    ``certified: false`` and the misses, and the exit status is 1; the files asked for are still written, for
-    inspection (docs/decisions.md#hostile-inputs). A ``refinement`` (``solve --refine``) that does not meet its
-    accuracy makes the optimum uncertified too; ``switching`` (a bang-bang optimum's exact switch times) is reported
-    beside the mesh's answer, and ``exact_optimum`` (the exact optimum of the problem as posed, and its objective in
-    words) when settling replaced the problem."""
+    An optimum whose replay misses a terminal condition beyond :data:`ocp.replay.CERTIFY_TOLERANCE`, or whose
+    ``refinement`` (``solve --refine``) does not meet its accuracy, is certified only by a shooting on the exact
+    model: ``switching`` (a bang-bang optimum's exact switch times, reported beside the mesh's answer) or
+    ``exact_optimum`` (the exact optimum of the problem as posed, and its objective in words, when settling replaced
+    the problem), see :mod:`problems.cli.verdict`. Otherwise it is *uncertified*: the verdict says so, a line
+    ``kneeocp: uncertified: ...`` goes to stderr, the JSON has ``certified: false`` and the misses, and the exit
+    status is 1; the files asked for are still written, for inspection (docs/decisions.md#hostile-inputs)."""
     report = replay(solution)
     summary = solution_summary(solution, report)
     misses = certify(report, solution.problem.terminal)
