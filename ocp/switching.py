@@ -231,7 +231,10 @@ class ExactSwitching:
         """The exact model's trajectory under this shot's ideal bang-bang inputs, from ``problem``'s initial state
         to the shot's final time (the simulation the shooting ended on, for a figure)."""
         model = problem.model
-        controls = {b.name: _arcs(np.array([0.0, *b.switches, self.t_final]), b.values) for b in self.inputs}
+        controls = {
+            b.name: PiecewiseConstant(np.array([0.0, *b.switches, self.t_final]), np.array(b.values))
+            for b in self.inputs
+        }
         return simulate(
             model,
             problem.params,
@@ -303,28 +306,31 @@ def shoot_switches(
 
     The shooting starts from the mesh's switch times and final time. When that does not converge it starts again,
     in turn: from a ``fallback``'s (an exact shot of the same arcs: the exact maximum a timing problem is re-posed
-    from), then, when every input starts off and a free final time allows it, with the initial off arcs cut (every
-    switch and ``T`` moved earlier by the first switch, that arc collapsed: the hanging rest is not quite an
-    equilibrium of the exact model, so a wait there can break a path bound such as the max-force extension's
-    ``φ̇ ≤ 0``). The first converged shot is returned, else the first with a trajectory, with the simulations and
-    seconds of all."""
+    from), then, when every input starts off and a free final time allows it, without the initial wait (every
+    switch and ``T`` moved earlier by the first switch, the arcs that end there dropped: the hanging rest is not
+    quite an equilibrium of the exact model, so a wait there can break a path bound such as the max-force
+    extension's ``φ̇ ≤ 0``). The first converged shot is returned, else the first with a trajectory, with the
+    simulations and seconds of all; its ``mesh_switches`` are the mesh's."""
     structure = structure if structure is not None else bang_bang_structure(solution)
     problem = problem or solution.problem
     if structure is None or not (any(b.switches for b in structure) or problem.free_time):
         return None
     if fallback is not None and [b.values for b in fallback.inputs] != [b.values for b in structure]:
         raise ValueError("fallback: an exact shot of other arcs than the solution's bang-bang structure")
-    starts = [("the mesh's switching", structure, solution.t_final)]
+    # each start: its words, the arcs shot, the switch times and final time it starts from
+    starts = [("the mesh's switching", structure, structure, solution.t_final)]
     if fallback is not None:
-        starts.append(("the exact optimum's switching", fallback.inputs, fallback.t_final))
+        starts.append(("the exact optimum's switching", structure, fallback.inputs, fallback.t_final))
     rest = _leading_off(structure, input_bounds(problem)[0])
     if problem.free_time and rest > 0.0:
-        cut = tuple(replace(b, switches=tuple(max(t - rest, 0.0) for t in b.switches)) for b in structure)
-        starts.append(("the mesh's switching without its initial off arcs", cut, solution.t_final - rest))
+        # the arcs that end at the wait's end are gone, the others start `rest` earlier
+        cut = tuple(_without_wait(b, rest) for b in structure)
+        starts.append(("the mesh's switching without its initial wait", cut, cut, solution.t_final - rest))
     shots: list[ExactSwitching] = []
-    for _, first, t_start in starts:
-        shots.append(_shoot(solution, problem, structure, first, t_start))
-        if shots[-1].success:
+    for _, arcs, first, t_start in starts:
+        shot = _shoot(solution, problem, arcs, first, t_start)
+        shots.append(replace(shot, mesh_switches=tuple(b.switches for b in structure)))
+        if shot.success:
             break
     if len(shots) == 1:
         return shots[0]
@@ -338,6 +344,13 @@ def shoot_switches(
         seconds=sum(shot.seconds for shot in shots),
         message=f"{shots[k].message} (from {starts[k][0]}; {tried})",
     )
+
+
+def _without_wait(arcs: BangBang, rest: float) -> BangBang:
+    """``arcs`` moved ``rest`` [s] earlier, the first arc dropped when it ends at ``rest`` (the wait's arc)."""
+    if arcs.switches and arcs.switches[0] <= rest:
+        return BangBang(arcs.name, arcs.values[1:], tuple(t - rest for t in arcs.switches[1:]))
+    return BangBang(arcs.name, arcs.values, tuple(t - rest for t in arcs.switches))
 
 
 def _leading_off(structure: tuple[BangBang, ...], lows: np.ndarray) -> float:
@@ -389,15 +402,18 @@ def _shoot(
             z = zs * scale
             parts, T = unpack(z)
             breakpoints = [np.concatenate([[0.0], s, [T]]) for s in parts]
-            if not all(np.all(np.diff(t) >= 0.0) for t in breakpoints) or not lowest_T <= T <= highest_T:
-                # switches out of order or outside [0, T], or T outside the problem's range: no such control (SLSQP's
+            if not all(np.all(np.diff(t) > 0.0) for t in breakpoints) or not lowest_T <= T <= highest_T:
+                # switches out of order or outside (0, T), or T outside the problem's range: no such control (SLSQP's
                 # order constraints keep it away; a step of a maximisation once asked for T = 3267 s, a trajectory of
                 # 4 million points that filled the memory)
                 cache[key] = (None, T)
                 return cache[key]
             runs[0] += 1
             try:
-                controls = {b.name: _arcs(t, b.values) for b, t in zip(structure, breakpoints, strict=True)}
+                controls = {
+                    b.name: PiecewiseConstant(t, np.array(b.values))
+                    for b, t in zip(structure, breakpoints, strict=True)
+                }
                 traj = simulate(
                     model,
                     problem.params,
@@ -531,15 +547,6 @@ def _shoot(
         peaks=peaks,
         bound_violations=violations,
     )
-
-
-def _arcs(breakpoints: np.ndarray, values: tuple[float, ...]) -> PiecewiseConstant:
-    """The piecewise-constant input of ``values`` between ``breakpoints``, an arc of zero length left out: SLSQP may
-    put a switch on its bound (``0``, or the next switch), which collapses an arc (the complete model's max-force
-    extension: its mesh optimum waits 0.146 s at rest, a wait the exact model's ``φ̇ ≤ 0`` does not allow)."""
-    keep = np.diff(breakpoints) > 0.0
-    t = np.concatenate([breakpoints[:-1][keep], breakpoints[-1:]])
-    return PiecewiseConstant(t, np.asarray(values, dtype=float)[keep])
 
 
 def _path_bounds(problem: OcpProblem) -> list[tuple[str, float | None, float | None]]:

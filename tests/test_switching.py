@@ -289,14 +289,6 @@ def test_what_keeps_a_shot_from_certifying_its_answer(coarse_minimal):
     ]
 
 
-def test_an_arc_of_zero_length_is_left_out_of_the_shot_input():
-    # SLSQP may put a switch on its bound: at 0 (the arc before it collapses) or on the next switch
-    from ocp.switching import _arcs
-
-    control = _arcs(np.array([0.0, 0.0, 0.1, 0.1, 0.2]), (0.0, 1.0, 0.0, 1.0))
-    assert control.t.tolist() == [0.0, 0.1, 0.2] and control.values.tolist() == [1.0, 1.0]
-
-
 def test_the_initial_off_arcs_last_until_the_first_switch_of_inputs_that_start_off():
     from ocp.switching import BangBang, _leading_off
 
@@ -307,10 +299,10 @@ def test_the_initial_off_arcs_last_until_the_first_switch_of_inputs_that_start_o
     assert _leading_off((BangBang("n", (0.0,), ()),), lows[:1]) == 0.0  # never switches
 
 
-def test_an_unconverged_shot_starts_again_without_its_initial_off_arcs(monkeypatch):
+def test_an_unconverged_shot_starts_again_without_its_initial_wait(monkeypatch):
     # the complete model's max-force extension waits 0.146 s at rest on the mesh, which the exact model's drift
     # from rest turns into phi_dot > 0 (docs/decisions.md#shot-certificate): when the mesh's start does not converge,
-    # the shooting starts again with every switch and T moved earlier by the wait (the off arc collapsed)
+    # the shooting starts again with every switch and T moved earlier by the wait, the wait's arc dropped
     from dataclasses import replace
 
     import ocp.switching as switching
@@ -320,16 +312,20 @@ def test_an_unconverged_shot_starts_again_without_its_initial_off_arcs(monkeypat
     starts = []
 
     def fake(solution, problem, structure, first, t_start):
-        starts.append(([b.switches for b in first], t_start))
+        starts.append(([b.values for b in structure], [b.switches for b in first], t_start))
         return replace(shot, success=len(starts) == 2, message=f"try {len(starts)}", simulations=10, seconds=0.5)
 
     monkeypatch.setattr(switching, "_shoot", fake)
     result = switching.shoot_switches(solution, problem, structure=wait)
-    assert starts == [([(0.04, 0.2)], solution.t_final), ([(0.0, pytest.approx(0.16))], solution.t_final - 0.04)]
+    # the second start shoots n = 1 from t = 0 until 0.16 s, then 0, T shortened by the 0.04 s wait
+    assert starts == [
+        ([(0.0, 1.0, 0.0)], [(0.04, 0.2)], solution.t_final),
+        ([(1.0, 0.0)], [(pytest.approx(0.16),)], pytest.approx(solution.t_final - 0.04)),
+    ]
     assert result.success and result.simulations == 20 and result.seconds == 1.0
+    assert result.mesh_switches == ((0.04, 0.2),)  # the mesh's estimate, whatever the start
     assert (
-        result.message
-        == "try 2 (from the mesh's switching without its initial off arcs; from the mesh's switching: try 1)"
+        result.message == "try 2 (from the mesh's switching without its initial wait; from the mesh's switching: try 1)"
     )
 
 

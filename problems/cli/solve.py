@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from typing import Any
 
-from ocp import OcpProblem, SolveFailed, solve
+from ocp import OcpProblem, Solution, SolveFailed, solve
 from ocp.multistart import solve_multistart
 from ocp.refine import Accuracy, refine
-from ocp.switching import shoot_switches
+from ocp.switching import ExactSwitching, shoot_switches
 
 from ..plots.style import DEGREES_HELP
 from ..registry import PROBLEMS, ProblemEntry, guesses
@@ -186,16 +187,36 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
         return failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    # settling replaced the problem (the peak's timing): also shoot the optimum of the problem as posed, and the
-    # answer's shooting solves the settled problem re-posed from it (the timing at the exact maximum)
-    optimum = None if args.no_exact_switching or problem is posed else shoot_switches(solution, posed)
-    fallback = None
-    if optimum is not None and entry.exact_settle is not None and (exact := entry.exact_settle(posed, optimum)):
-        problem, fallback = exact, optimum  # shot from the mesh's switching, else from the exact optimum's
-    switching = None if args.no_exact_switching else shoot_switches(solution, problem, fallback=fallback)
+    optimum, switching = (None, None) if args.no_exact_switching else _shots(entry, posed, problem, solution)
     exact = (optimum, posed.objective.describe()) if optimum is not None else None
     return finish(
         args, solution, extra, multistart=multistart, refinement=refinement, switching=switching, exact_optimum=exact
+    )
+
+
+def _shots(
+    entry: ProblemEntry, posed: OcpProblem, settled: OcpProblem, solution: Solution
+) -> tuple[ExactSwitching | None, ExactSwitching | None]:
+    """The exact shots of an answer: the optimum of the problem as posed (when settling replaced it: the peak's
+    timing), and the answer's own, of the settled problem re-posed from that optimum (the timing at 0.995 of the
+    exact maximum, from the mesh's switching, else from the exact optimum's). When that does not converge, the
+    settled problem itself is shot, as the mesh posed it (the timing at 0.995 of the mesh's maximum: on the minimal
+    model with a free antagonist its earlier local solution reaches the mesh's target, not the exact one's)."""
+    optimum = None if settled is posed else shoot_switches(solution, posed)
+    exact = entry.exact_settle(posed, optimum) if optimum is not None and entry.exact_settle is not None else None
+    if exact is None:
+        return optimum, shoot_switches(solution, settled)
+    answer = shoot_switches(solution, exact, fallback=optimum)
+    if answer is None or answer.success:
+        return optimum, answer
+    mesh = shoot_switches(solution, settled)
+    if mesh is None or not mesh.success:
+        return optimum, answer
+    return optimum, replace(
+        mesh,
+        simulations=answer.simulations + mesh.simulations,
+        seconds=answer.seconds + mesh.seconds,
+        message=f"{mesh.message} (the timing at the mesh's maximum; at the exact maximum: {answer.message})",
     )
 
 
