@@ -210,13 +210,15 @@ def _shots(
     if answer is None or answer.success:
         return optimum, answer
     mesh = shoot_switches(solution, settled)
-    if mesh is None or not mesh.success:
+    if mesh is None:
         return optimum, answer
+    kept, words = (
+        (mesh, f"{mesh.message} (the timing at the mesh's maximum; at the exact maximum: {answer.message})")
+        if mesh.success
+        else (answer, f"{answer.message}; the timing at the mesh's maximum: {mesh.message}")
+    )
     return optimum, replace(
-        mesh,
-        simulations=answer.simulations + mesh.simulations,
-        seconds=answer.seconds + mesh.seconds,
-        message=f"{mesh.message} (the timing at the mesh's maximum; at the exact maximum: {answer.message})",
+        kept, simulations=answer.simulations + mesh.simulations, seconds=answer.seconds + mesh.seconds, message=words
     )
 
 

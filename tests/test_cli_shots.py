@@ -1,0 +1,85 @@
+"""``solve``'s exact shots (problems.cli.solve._shots): the posed problem's optimum, then the answer's timing at the
+exact maximum, then, when that does not converge, the timing as the mesh posed it
+(docs/decisions.md#shot-certificate)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+import problems.cli.solve as cli_solve
+from ocp.switching import BangBang, ExactSwitching
+from problems.max_force import max_tendon_force
+from problems.registry import PROBLEMS
+
+SHOT = ExactSwitching(
+    inputs=(BangBang("n", (1.0, 0.0, 1.0), (0.16, 0.34)),),
+    t_final=0.35,
+    objective=0.35,
+    terminal_miss={"Ft": 0.0},
+    min_limit_state=0.03,
+    success=True,
+    message="Optimization terminated successfully",
+    simulations=100,
+    seconds=1.0,
+    mesh_switches=((0.23, 0.42),),
+    mesh_t_final=0.43,
+    finals={"Ft": 6678.6},
+)
+
+
+@pytest.fixture
+def shots(monkeypatch):
+    """``shoot_switches`` replaced by a record of the problems shot; ``outcomes`` says which converge, by whether
+    the problem has a terminal Ft (the timing) and its target."""
+    calls: list[dict[str, float]] = []
+    outcomes: dict[str, bool] = {}
+
+    def fake(solution, problem, structure=None, fallback=None):
+        target = problem.terminal.get("Ft")
+        key = "posed" if target is None else "exact" if target == pytest.approx(0.995 * 6678.6) else "mesh"
+        calls.append({"which": key, "fallback": fallback is not None})
+        return replace(SHOT, success=outcomes[key], message=f"{key} shot", simulations=10 * len(calls), seconds=0.5)
+
+    monkeypatch.setattr(cli_solve, "shoot_switches", fake)
+    return calls, outcomes
+
+
+def _problems():
+    posed = max_tendon_force("minimal")
+    settled = replace(posed, terminal={"Ft": 6645.0})  # the timing at 0.995 of the mesh's maximum
+    return posed, settled
+
+
+def test_the_answer_is_the_timing_at_the_exact_maximum_when_it_converges(shots):
+    calls, outcomes = shots
+    outcomes.update(posed=True, exact=True, mesh=True)
+    optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    assert [c["which"] for c in calls] == ["posed", "exact"] and calls[1]["fallback"]
+    assert optimum.success and answer.message == "exact shot"
+
+
+def test_the_mesh_timing_is_shot_when_the_exact_timing_does_not_converge(shots):
+    calls, outcomes = shots
+    outcomes.update(posed=True, exact=False, mesh=True)
+    _, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    assert [c["which"] for c in calls] == ["posed", "exact", "mesh"]
+    assert answer.success and answer.simulations == 20 + 30 and answer.seconds == 1.0  # both tries counted
+    assert answer.message == "mesh shot (the timing at the mesh's maximum; at the exact maximum: exact shot)"
+
+
+def test_when_no_timing_converges_the_exact_one_is_reported_with_every_try_counted(shots):
+    calls, outcomes = shots
+    outcomes.update(posed=True, exact=False, mesh=False)
+    _, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    assert not answer.success and answer.simulations == 50 and answer.seconds == 1.0
+    assert answer.message == "exact shot; the timing at the mesh's maximum: mesh shot"
+
+
+def test_an_unconverged_maximum_leaves_the_timing_as_the_mesh_posed_it(shots):
+    calls, outcomes = shots
+    outcomes.update(posed=False, exact=True, mesh=True)
+    optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    assert [c["which"] for c in calls] == ["posed", "mesh"] and not calls[1]["fallback"]
+    assert not optimum.success and answer.message == "mesh shot"
