@@ -1,18 +1,17 @@
 """Exact switching times of bang-bang optima, by shooting on the exact model.
 
 A piecewise-constant transcription can only switch an input at a mesh node; between nodes the optimiser puts an
-intermediate value on the one interval that holds the switch (``n ≈ 0.67`` for one ms at ``n = 1`` and half a ms
-at 0), the mesh's approximation of a switch. :func:`bang_bang_structure` recognises such an optimum — every input
-at one of its bounds except in short switch windows between arcs at different bounds, and in short windows of
-noise near an arc's bound (:data:`NOISE_SHARE`: the optimum a warm start reaches may keep an interval at 0.94 inside
-its full arc, or a blip over its last intervals), which join the arc — and estimates each switch time so that the
-window keeps its ``∫u dt``. :func:`shoot_switches` then takes the switch times (and a free final
-time) as the only unknowns, integrates the exact, unsmoothed model under the ideal bang-bang inputs, and solves
-the small problem left: with as many unknowns as terminal conditions (one switch and a free final time, the
-minimum-time case) the terminal conditions are a root to find (MINPACK's hybrid method), otherwise the objective
-is optimised with the terminal conditions as equalities and ``φ ≥ 0`` on the replayed path (SLSQP). The result
-(:class:`ExactSwitching`) gives the switch times, the final time, the objective and the exact model's terminal
-miss.
+intermediate value on the one interval that holds the switch (``n ≈ 0.67`` for one ms at ``n = 1`` and half a ms at
+0), the mesh's approximation of a switch. :func:`bang_bang_structure` recognises such an optimum — every input at
+one of its bounds except in short switch windows between arcs at different bounds, and in short windows of noise
+near an arc's bound (:data:`NOISE_SHARE`: the optimum a warm start reaches may keep an interval at 0.94 inside its
+full arc, or a blip over its last intervals), which join the arc — and estimates each switch time so that the window
+keeps its ``∫u dt``. :func:`shoot_switches` then takes the switch times (and a free final time) as the only
+unknowns, integrates the exact, unsmoothed model under the ideal bang-bang inputs, and solves the small problem
+left: with as many unknowns as terminal conditions (one switch and a free final time, the minimum-time case) the
+terminal conditions are a root to find (MINPACK's hybrid method), otherwise the objective is optimised with the
+terminal conditions as equalities, ``φ ≥ 0`` and the problem's path bounds on the replayed path (SLSQP). The result
+(:class:`ExactSwitching`) gives the switch times, the final time, the objective and the exact model's terminal miss.
 """
 
 from __future__ import annotations
