@@ -7,26 +7,13 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
+from exact_shots import exact_shot
 
 import problems.cli.solve as cli_solve
-from ocp.switching import BangBang, ExactSwitching
 from problems.max_force import max_tendon_force
 from problems.registry import PROBLEMS
 
-SHOT = ExactSwitching(
-    inputs=(BangBang("n", (1.0, 0.0, 1.0), (0.16, 0.34)),),
-    t_final=0.35,
-    objective=0.35,
-    terminal_miss={"Ft": 0.0},
-    min_limit_state=0.03,
-    success=True,
-    message="Optimization terminated successfully",
-    simulations=100,
-    seconds=1.0,
-    mesh_switches=((0.23, 0.42),),
-    mesh_t_final=0.43,
-    finals={"Ft": 6678.6},
-)
+SHOT = exact_shot(simulations=100, seconds=1.0, finals={"Ft": 6678.6})  # the exact maximum the timing is posed at
 
 
 @pytest.fixture

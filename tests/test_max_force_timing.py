@@ -274,24 +274,12 @@ def test_the_exact_timing_is_posed_at_the_exact_maximum():
     # unconverged exact maximum poses nothing
     from dataclasses import replace
 
-    from ocp.switching import BangBang, ExactSwitching
+    from exact_shots import exact_shot
+
     from problems.max_force import exact_timing
 
     posed = max_tendon_force("minimal")
-    shot = ExactSwitching(
-        inputs=(BangBang("n", (1.0, 0.0, 1.0), (0.2, 0.3)),),
-        t_final=0.48,
-        objective=5481.53,
-        terminal_miss={},
-        min_limit_state=0.01,
-        success=True,
-        message="Optimization terminated successfully",
-        simulations=40,
-        seconds=0.5,
-        mesh_switches=((0.2, 0.3),),
-        mesh_t_final=0.48,
-        finals={"Ft": 5482.0},
-    )
+    shot = exact_shot(terminal_miss={}, finals={"Ft": 5482.0})  # a converged exact maximum of 5482 N
     timing = exact_timing(posed, shot)
     assert timing.terminal == {"Ft": pytest.approx(0.995 * 5482.0, rel=1e-15)}
     assert timing.objective.describe() == "minimise T" and timing.bounds == posed.bounds

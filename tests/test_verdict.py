@@ -6,28 +6,14 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
+from exact_shots import exact_shot
 
 from dynamics import get_model
-from ocp.switching import BangBang, ExactSwitching
 from problems.cli.verdict import verdict
 
 MODEL = get_model("minimal")
 
-# a converged exact shot of a timed max-force peak (terminal Ft met to 1e-8 N, phi well above 0)
-SHOT = ExactSwitching(
-    inputs=(BangBang("n", (1.0, 0.0, 1.0), (0.2209, 0.3619)),),
-    t_final=0.3843,
-    objective=0.3843,
-    terminal_miss={"Ft": -1e-8},
-    min_limit_state=1e-5,
-    success=True,
-    message="Optimization terminated successfully",
-    simulations=115,
-    seconds=1.1,
-    mesh_switches=((0.2210, 0.3650),),
-    mesh_t_final=0.3864,
-    finals={"Ft": 2621.53},
-)
+SHOT = exact_shot()  # a converged timed max-force peak (terminal Ft met to 1e-8 N, phi well above 0)
 # the same arcs' exact maximum of the problem as posed (no terminal condition)
 OPTIMUM = replace(SHOT, t_final=0.4032, objective=2634.3, terminal_miss={}, finals={"Ft": 2634.70})
 MESH = ["misses the accuracy asked for: the replay's Ft deviates by 29 N (tolerance 1 N)"]
