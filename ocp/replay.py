@@ -97,12 +97,13 @@ def certify(report: ReplayReport, terminal: dict[str, float], tolerance: dict[st
     (default :data:`CERTIFY_TOLERANCE`, and :data:`CERTIFY_SCALE_SHARE` of its scale for any other state or
     output), each in words; an empty list certifies the optimum: the exact model under its control does what the
     optimiser claims."""
+    tol = CERTIFY_TOLERANCE if tolerance is None else tolerance
     model = report.trajectory.model
     T = float(report.t[-1])
     misses = []
     for name, target in terminal.items():
-        allowed = terminal_tolerance(model, name, tolerance)
-        if name in (CERTIFY_TOLERANCE if tolerance is None else tolerance) and name in report.state_names:
+        allowed = terminal_tolerance(model, name, tol)
+        if name in tol and name in report.state_names:
             reached = float(report.replay_states[report.state_names.index(name), -1])
         else:
             reached = report.trajectory.value_at(name, T)

@@ -229,21 +229,7 @@ class ExactSwitching:
     def trajectory(self, problem: OcpProblem) -> Trajectory:
         """The exact model's trajectory under this shot's ideal bang-bang inputs, from ``problem``'s initial state
         to the shot's final time (the simulation the shooting ended on, for a figure)."""
-        model = problem.model
-        controls = {
-            b.name: PiecewiseConstant(np.array([0.0, *b.switches, self.t_final]), np.array(b.values))
-            for b in self.inputs
-        }
-        return simulate(
-            model,
-            problem.params,
-            Inputs(model.input_names, controls),
-            self.t_final,
-            problem.initial_state(),
-            rtol=1e-10,
-            atol_scale=1e-11,
-            smoothing=None,
-        )
+        return _simulate_arcs(problem, self.inputs, [np.array(b.switches) for b in self.inputs], self.t_final)
 
     def misses(self, model: Any) -> list[str]:
         """What keeps this shot from certifying its problem's answer, in words (empty: it certifies it). The shot's
@@ -345,6 +331,26 @@ def shoot_switches(
     )
 
 
+def _simulate_arcs(problem: OcpProblem, arcs: tuple[BangBang, ...], switches: list[np.ndarray], T: float) -> Trajectory:
+    """The exact (unsmoothed) model from ``problem``'s initial state to ``T`` under each input's ``arcs`` values,
+    switched at ``switches`` (rtol 1e-10, as the replay)."""
+    model = problem.model
+    controls = {
+        b.name: PiecewiseConstant(np.concatenate([[0.0], s, [T]]), np.array(b.values))
+        for b, s in zip(arcs, switches, strict=True)
+    }
+    return simulate(
+        model,
+        problem.params,
+        Inputs(model.input_names, controls),
+        T,
+        problem.initial_state(),
+        rtol=1e-10,
+        atol_scale=1e-11,
+        smoothing=None,
+    )
+
+
 def _without_wait(arcs: BangBang, rest: float) -> BangBang:
     """``arcs`` moved ``rest`` [s] earlier, the first arc dropped when it ends at ``rest`` (the wait's arc)."""
     if arcs.switches and arcs.switches[0] <= rest:
@@ -409,20 +415,7 @@ def _shoot(
                 return cache[key]
             runs[0] += 1
             try:
-                controls = {
-                    b.name: PiecewiseConstant(t, np.array(b.values))
-                    for b, t in zip(structure, breakpoints, strict=True)
-                }
-                traj = simulate(
-                    model,
-                    problem.params,
-                    Inputs(model.input_names, controls),
-                    T,
-                    problem.initial_state(),
-                    rtol=1e-10,
-                    atol_scale=1e-11,
-                    smoothing=None,
-                )
+                traj = _simulate_arcs(problem, structure, parts, T)
                 traj.state_at(traj.t)  # builds every segment's dense output now: a sliver of a segment fails here
             except (SimulationFailed, ValueError):
                 cache[key] = (None, T)

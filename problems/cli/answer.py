@@ -102,6 +102,11 @@ def _switches(solution: Solution) -> str:
     return "; ".join(switch_phrase(solution, name) for name in solution.model.input_names)
 
 
+def _times(shot: dict[str, Any]) -> str:
+    """A described exact shot's switch times, every input's, in seconds to 0.1 ms."""
+    return ", ".join(f"{t:.4f}" for ts in shot["switch_times"].values() for t in ts)
+
+
 def _exact(summary: dict[str, Any], force: bool = False) -> str:
     """``; exactly (bang-bang, on the exact model) at 0.2565 s, T = 0.2714 s`` when the shooting converged and
     certifies its answer; with ``force``, also the exact ``Ft(T)`` when the shot's problem fixed it (the timed
@@ -109,7 +114,7 @@ def _exact(summary: dict[str, Any], force: bool = False) -> str:
     exact = summary.get("switching")
     if not exact or not exact["success"] or exact.get("misses"):
         return ""
-    times = ", ".join(f"{t:.4f}" for ts in exact["switch_times"].values() for t in ts)
+    times = _times(exact)
     ft = exact["finals"].get("Ft") if force else None
     at = f", Ft(T) = {ft:.1f} N" if ft is not None and math.isfinite(ft) else ""
     if not times:  # constant inputs: only T was shot
@@ -123,10 +128,9 @@ def _exact_maximum(summary: dict[str, Any]) -> str:
     optimum = summary.get("exact_optimum")
     if summary.get("certified_by") != "exact optimum" or not optimum or "Ft" not in optimum["finals"]:
         return ""
-    times = ", ".join(f"{t:.4f}" for ts in optimum["switch_times"].values() for t in ts)
     return (
         f"; the exact maximum (bang-bang, shot on the exact model): Ft = {optimum['finals']['Ft']:.1f} N at "
-        f"t_f = {optimum['t_final']:.4f} s, switches at {times} s"
+        f"t_f = {optimum['t_final']:.4f} s, switches at {_times(optimum)} s"
     )
 
 

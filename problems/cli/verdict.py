@@ -32,24 +32,31 @@ class Verdict:
     def certified(self) -> bool:
         return self.by is not None
 
+    @property
+    def _mesh(self) -> str:
+        return "; ".join(self.trajectory)
+
+    @property
+    def _timing(self) -> str:
+        return "; ".join(self.shot or ())
+
     def words(self) -> str:
         """The JSON's ``certification``: what certifies the answer, or every reason it is not."""
-        mesh = "; ".join(self.trajectory)
+        mesh = self._mesh
         if self.by == "replay":
             return "the replay meets the terminal conditions"
         if self.by == "exact shooting":
             return f"the exact shooting of the bang-bang answer meets them; the mesh's own trajectory: {mesh}"
         if self.by == "exact optimum":
-            timing = "; ".join(self.shot or ())
             return (
-                f"the exact optimum of the problem as posed holds; the answer's shooting: {timing}; "
+                f"the exact optimum of the problem as posed holds; the answer's shooting: {self._timing}; "
                 f"the mesh's own trajectory: {mesh}"
             )
         return "; ".join((*self.trajectory, *(self.shot or ())))
 
     def line(self) -> str:
         """The last line of ``solve``."""
-        mesh = "; ".join(self.trajectory)
+        mesh = self._mesh
         if self.by == "replay":
             return "certified: the exact-model replay meets the terminal conditions"
         if self.by == "exact shooting":
@@ -63,9 +70,9 @@ class Verdict:
                 "certified by the exact optimum of the problem as posed: its bang-bang excitation, simulated on the "
                 "exact model, is a converged maximum without hyperextension within the bounds; read the answer from "
                 f"the exact optimum line, not the mesh's trajectory, whose replay {mesh}, nor the timing, whose "
-                f"shooting {'; '.join(self.shot or ())}"
+                f"shooting {self._timing}"
             )
-        also = f"; {'; '.join(self.shot)}" if self.shot else ""
+        also = f"; {self._timing}" if self.shot else ""
         return f"uncertified: the exact-model replay {mesh}{also}"
 
     def describe(self) -> dict[str, Any]:
