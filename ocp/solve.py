@@ -24,7 +24,7 @@ from .jacobian import nlp_functions
 from .mesh import MeshLayout, adapted_mesh
 from .options import CollocationOptions
 from .problem import OcpProblem
-from .reach import Unreachable, reachability_problem
+from .reach import Unreachable, exact_approach, reachability_problem
 from .replay import replay
 from .solution import Solution, SolveFailed, Stage
 
@@ -172,32 +172,28 @@ def _solve_past_the_burst_search(problem: OcpProblem, options: CollocationOption
     unit = problem.model.unit(name)
     target = float(problem.terminal[name])
     best = replay(closest).min_phi
-    if best > target + REACH_TOL:
-        known, how = (
-            (best, f"the reachability optimum, at T = {closest.t_final:.4f} s")
-            if best < exc.closest
-            else (exc.closest, "the longest full-excitation burst, 0.6 s")
-        )
-        raise Unreachable(
-            f"unreachable as far as the solver can tell: the closest any input found gets is {name} = {known:.5f} "
-            f"{unit} ({how}); the reachability problem (min {name}(T) over every excitation in [0, 1] and T up to "
-            f"{reach.final_time.upper:g} s, a local optimum) ended {closest.status} at {name}(T) = "
-            f"{closest.objective:.2e} {unit} on the smoothed model and {best:.5f} {unit} on the exact model's "
-            f"replay; the target is {name} = {target:g} {unit}",
-            closest.iterations,
-            {"X": closest.x_points, "U": closest.u, "T": closest.t_final, "objective": closest.objective},
-            closest.wall_time_s,
-            known,
-        )
-    solution = solve_by_continuation(problem, options, WarmStart(closest))
-    return replace(
-        solution,
-        notes=(
-            *solution.notes,
-            f"no burst reached the target ({exc.closest:.5f} rad): started "
-            f"from the reachability optimum, which does (phi = {best:.2e} rad)",
-        ),
-    )
+    if best <= target + REACH_TOL:
+        solution = solve_by_continuation(problem, options, WarmStart(closest))
+        found = f"started from the reachability optimum, which does (phi = {best:.2e} rad)"
+    else:
+        approach = exact_approach(reach, closest, exc.control, best)
+        if approach.phi > target + REACH_TOL or approach.control is None:
+            raise Unreachable(
+                f"unreachable as far as the solver can tell: the closest any input found gets on the exact model is "
+                f"{name} = {approach.phi:.5f} {unit} ({approach.how}); the reachability problem (min {name}(T) over "
+                f"every excitation in [0, 1] and T up to {reach.final_time.upper:g} s, a local optimum) ended "
+                f"{closest.status} at {name}(T) = {closest.objective:.2e} {unit} on the smoothed model and "
+                f"{best:.5f} {unit} on the exact model's replay; the closest full-excitation burst of up to 0.6 s "
+                f"gets to {approach.burst:.5f} {unit} on the exact model ({exc.closest:.5f} {unit} on the smoothed "
+                f"one); the target is {name} = {target:g} {unit}",
+                closest.iterations,
+                {"X": closest.x_points, "U": closest.u, "T": closest.t_final, "objective": closest.objective},
+                closest.wall_time_s,
+                approach.phi,
+            )
+        solution = solve_by_continuation(problem, options, SimulatedGuess(approach.control))
+        found = f"started from {approach.how}, which does on the exact model (phi = {approach.phi:.2e} rad)"
+    return replace(solution, notes=(*solution.notes, f"no burst reached the target ({exc.closest:.5f} rad): {found}"))
 
 
 RESOLVE_ACCEPTABLE_ITER = 3

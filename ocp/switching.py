@@ -226,6 +226,19 @@ class ExactSwitching:
             "mesh_t_final": self.mesh_t_final,
         }
 
+    def control(self, model: Any) -> Inputs:
+        """This shot's bang-bang input (each input's arcs at its exact switch times, up to ``t_final``)."""
+        return arcs_control(model, self.inputs, [np.array(b.switches) for b in self.inputs], self.t_final)
+
+    def arcs_phrase(self) -> str:
+        """This shot's input in words (:meth:`phrase`)."""
+        return self.phrase(self.inputs)
+
+    @staticmethod
+    def phrase(arcs: tuple[BangBang, ...]) -> str:
+        """Bang-bang inputs in words: ``n = 1 throughout`` or ``n 1 -> 0 -> 1 at 0.141, 0.547 s``, each input's."""
+        return "; ".join(_arcs_words(b) for b in arcs)
+
     def trajectory(self, problem: OcpProblem) -> Trajectory:
         """The exact model's trajectory under this shot's ideal bang-bang inputs, from ``problem``'s initial state
         to the shot's final time (the simulation the shooting ended on, for a figure)."""
@@ -331,18 +344,30 @@ def shoot_switches(
     )
 
 
-def _simulate_arcs(problem: OcpProblem, arcs: tuple[BangBang, ...], switches: list[np.ndarray], T: float) -> Trajectory:
-    """The exact (unsmoothed) model from ``problem``'s initial state to ``T`` under each input's ``arcs`` values,
-    switched at ``switches`` (rtol 1e-10, as the replay)."""
-    model = problem.model
+def _arcs_words(b: BangBang) -> str:
+    if not b.switches:
+        return f"{b.name} = {b.values[0]:g} throughout"
+    values = " -> ".join(f"{v:g}" for v in b.values)
+    return f"{b.name} {values} at {', '.join(f'{t:.4g}' for t in b.switches)} s"
+
+
+def arcs_control(model: Any, arcs: tuple[BangBang, ...], switches: list[np.ndarray], T: float) -> Inputs:
+    """Each input at its ``arcs`` values, switched at ``switches`` [s], up to ``T``: the bang-bang input itself."""
     controls = {
         b.name: PiecewiseConstant(np.concatenate([[0.0], s, [T]]), np.array(b.values))
         for b, s in zip(arcs, switches, strict=True)
     }
+    return Inputs(model.input_names, controls)
+
+
+def _simulate_arcs(problem: OcpProblem, arcs: tuple[BangBang, ...], switches: list[np.ndarray], T: float) -> Trajectory:
+    """The exact (unsmoothed) model from ``problem``'s initial state to ``T`` under each input's ``arcs`` values,
+    switched at ``switches`` (rtol 1e-10, as the replay)."""
+    model = problem.model
     return simulate(
         model,
         problem.params,
-        Inputs(model.input_names, controls),
+        arcs_control(model, arcs, switches, T),
         T,
         problem.initial_state(),
         rtol=1e-10,

@@ -68,9 +68,12 @@ def test_min_time_control_is_bang_bang(min_time_solution):
 
 
 def test_unreachable_target_is_a_clear_error():
-    # no burst lifts the leg with Fmax = 100 N; the reachability optimum (ocp.reach) gets to 1.343 rad at T = 1 s
+    # no burst lifts the leg with Fmax = 100 N; full excitation gets to 1.3427 rad on the exact model at T = 1 s, the
+    # horizon's end (ocp.reach, measured), as close as the reachability optimum's replay
     weak = KneeParameters(Fmax=100.0)
-    with pytest.raises(Unreachable, match=r"the closest any input found gets is phi = 1\.34\d+ rad"):
+    with pytest.raises(
+        Unreachable, match=r"the closest any input found gets on the exact model is phi = 1\.3427\d rad"
+    ):
         solve(min_time_extension("minimal", weak), OPTIONS)
 
 
@@ -78,10 +81,14 @@ def test_unreachable_target_is_a_clear_error():
 def test_barely_unreachable_target_is_not_solved():
     # complete model, Bm = 300: the best burst stops 0.58 mrad short of extension (within the guess' own 1e-3
     # rad stopping tolerance); solving anyway gave "optima" whose replays stopped 3-32 mrad short. The
-    # reachability problem's optimum claims phi(T) = 0 on the smoothed model but replays to 0.012 rad: the burst
-    # stays the closest approach found
-    with pytest.raises(Unreachable, match=r"closest any input found gets is phi = 0\.000[4-7]\d rad \(the longest"):
+    # reachability problem's optimum claims phi(T) = 0 on the smoothed model but replays to 0.012 rad; on the exact
+    # model, full excitation gets closest, 0.573 mrad at 0.279 s (measured), and passes the first-order test there
+    with pytest.raises(Unreachable) as caught:
         solve(min_time_extension("complete", KneeParameters(Bm=300.0)), OPTIONS)
+    assert caught.value.best == pytest.approx(5.732e-4, abs=1e-6)
+    text = str(caught.value)
+    assert "gets on the exact model is phi = 0.00057 rad (n = 1 throughout, T = 0.279 s, simulated on the exact" in text
+    assert "first-order optimal on the exact model" in text and "moving T by 0.0014 s either way raises it" in text
 
 
 def _burst_reference(model: str, horizon: float = 0.3):

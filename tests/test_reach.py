@@ -12,7 +12,15 @@ import pytest
 from dynamics import KneeParameters
 from ocp import CollocationOptions, FreeTime, IpoptSettings, solve
 from ocp.objectives import MinimizeFinalOutput, objective_from_json
-from ocp.reach import UNREACHABLE, Unreachable, reachability_problem
+from ocp.reach import (
+    FIRST_ORDER_NOISE,
+    UNREACHABLE,
+    Unreachable,
+    first_order_check,
+    full_excitation,
+    reachability_problem,
+)
+from ocp.switching import BangBang
 from problems.cli import main
 from problems.min_time import min_time_extension
 
@@ -36,19 +44,71 @@ def test_reachability_problem_keeps_model_start_bounds_and_horizon():
     assert reach.bounds == problem.bounds and np.array_equal(reach.initial_state(), problem.initial_state())
 
 
+def test_full_excitation_drives_the_first_input_and_leaves_the_antagonist_silent():
+    arcs = full_excitation(reachability_problem(min_time_extension("minimal+hamstrings")))
+    assert arcs == (BangBang("n", (1.0,), ()), BangBang("n_h", (0.0,), ()))
+
+
+def _weak_reach():
+    """The minimal model with Fmax = 1500 N: too weak to lift the leg to extension within the 1 s horizon."""
+    return reachability_problem(min_time_extension("minimal", KneeParameters().replace(Fmax=1500.0)))
+
+
+def test_first_order_check_accepts_full_excitation_of_a_weak_muscle():
+    # n = 1 until the horizon's end (T = 1 s): every move of n off 1, on any of the 20 windows, raises phi(T)
+    # (the least by 5.3e-5 rad, measured: the last window's), and phi(T - dt) is above phi(T) (still falling)
+    check = first_order_check(_weak_reach(), (BangBang("n", (1.0,), ()),), 1.0)
+    assert check.holds and check.windows == 20 and check.lowered == () and check.at_horizon
+    assert 1e-5 < check.smallest_rise < 1e-4 and check.time_change > FIRST_ORDER_NOISE
+    assert check.describe().startswith("first-order optimal on the exact model: moving any input 0.05 off its bound")
+    assert check.describe().endswith("a longer horizon gets closer")
+
+
+def test_first_order_check_rejects_a_silent_muscle_and_names_the_window():
+    # n = 0 throughout: switching n on lowers phi(T) on the windows before T (12 of 20), most on [0.8, 0.85] s (by
+    # 0.037 rad, measured: the activation and tendon force it builds peak near T)
+    check = first_order_check(_weak_reach(), (BangBang("n", (0.0,), ()),), 1.0)
+    assert not check.holds and len(check.lowered) == 12
+    name, start, end, change = min(check.lowered, key=lambda m: m[3])
+    assert name == "n" and (start, end) == pytest.approx((0.8, 0.85)) and change == pytest.approx(-0.037, abs=5e-4)
+    assert check.describe() == "not first-order optimal: n off its bound on [0.8, 0.85] s lowers phi(T) by 0.037"
+
+
 @pytest.mark.slow
 def test_a_weak_muscle_is_reported_unreachable_with_its_closest_approach():
-    # Fmax = 1500 N cannot lift the minimal model's leg to extension: the reachability optimum (N = 40, measured)
-    # gets to 0.1693 rad on the exact model at T = 1 s, the horizon
+    # Fmax = 1500 N cannot lift the minimal model's leg to extension: full excitation, shot on the exact model,
+    # gets to 0.16930 rad at T = 1 s, the horizon (measured), as close as the reachability optimum's replay (N = 40),
+    # and passes the first-order test; the closest burst (0.6 s) gets to 0.19075 rad there
     problem = min_time_extension("minimal", KneeParameters().replace(Fmax=1500.0))
     with pytest.raises(Unreachable) as caught:
         solve(problem, QUIET40)
     exc = caught.value
     assert exc.status == UNREACHABLE
-    assert 0.1 < exc.best < 0.2
+    assert exc.best == pytest.approx(0.16930, abs=1e-5)
     text = str(exc)
-    assert text.startswith("unreachable as far as the solver can tell: the closest any input found gets is phi = ")
-    assert f"{exc.best:.5f} rad" in text and text.endswith("the target is phi = 0 rad")
+    assert text.startswith(
+        "unreachable as far as the solver can tell: the closest any input found gets on the exact model is phi = "
+        "0.16930 rad (n = 1 throughout, T = 1 s (the horizon's end), simulated on the exact model; "
+        "first-order optimal on the exact model"
+    )
+    assert "the closest full-excitation burst of up to 0.6 s gets to 0.19075 rad on the exact model" in text
+    assert text.endswith("the target is phi = 0 rad")
+
+
+@pytest.mark.slow
+def test_the_complete_model_at_Bm_500_is_unreachable_on_the_exact_model_where_the_smoothed_one_gets_there():
+    # Bm = 500 N s/m: the reachability optimum on the smoothed model gets to phi(T) = -1e-8 rad, its replay on the
+    # exact model to 0.0227 rad; full excitation on the exact model gets to 0.00991 rad at the horizon's end (1 s)
+    # and passes the first-order test; the closest burst: 0.00719 rad smoothed, 0.01098 rad exact (measured)
+    problem = min_time_extension("complete", KneeParameters().replace(Bm=500.0))
+    with pytest.raises(Unreachable) as caught:
+        solve(problem, CollocationOptions(ipopt=IpoptSettings(print_level=0)))
+    exc = caught.value
+    assert exc.best == pytest.approx(0.00991, abs=1e-5)
+    text = str(exc)
+    assert "is phi = 0.00991 rad (n = 1 throughout, T = 1 s (the horizon's end)" in text
+    assert "first-order optimal on the exact model" in text and "a longer horizon gets closer" in text
+    assert "gets to 0.01098 rad on the exact model (0.00719 rad on the smoothed one)" in text
 
 
 @pytest.mark.slow
