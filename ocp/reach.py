@@ -177,14 +177,15 @@ def full_excitation(problem: OcpProblem) -> tuple[BangBang, ...]:
     return tuple(BangBang(name, (float(highs[0] if i == 0 else lows[i]),), ()) for i, name in enumerate(names))
 
 
-def exact_approach(reach: OcpProblem, optimum: Solution, burst: Inputs, replayed: float) -> ExactApproach:
+def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, replayed: float) -> ExactApproach:
     """The closest approach on the exact model among: the reachability optimum's replay (``replayed``, its smallest
-    limit state), the closest burst and :func:`full_excitation` simulated there over the horizon (the latter's
-    best ``T`` is where its ``φ`` is smallest: ``min φ(T)`` over ``T`` alone), and the reachability problem shot
-    there (:func:`~ocp.switching.shoot_switches`) with the optimum's own bang-bang arcs when it has them. The best,
-    when it is full excitation or a converged shot, gets :func:`first_order_check`. The smoothed model the mesh
-    solves can reach where the exact one cannot (the complete model at ``Bm`` = 500: ``φ`` = 0.0029 against
-    0.0099 rad under full excitation for 1 s), so only exact-model numbers are evidence of how close the leg gets."""
+    limit state; no ``optimum`` when its solve failed), the closest burst and :func:`full_excitation` simulated
+    there over the horizon (the latter's best ``T`` is where its ``φ`` is smallest: ``min φ(T)`` over ``T`` alone),
+    and the reachability problem shot there (:func:`~ocp.switching.shoot_switches`) with the optimum's own bang-bang
+    arcs when it has them. The best, when it is full excitation or a converged shot, gets
+    :func:`first_order_check`. The smoothed model the mesh solves can reach where the exact one cannot (the complete
+    model at ``Bm`` = 500: ``φ`` = 0.0029 against 0.0099 rad under full excitation for 1 s), so only exact-model
+    numbers are evidence of how close the leg gets."""
     name = reach.model.limit_state
     horizon = reach.final_time.upper if isinstance(reach.final_time, FreeTime) else float(reach.final_time)
     full = full_excitation(reach)
@@ -205,9 +206,9 @@ def exact_approach(reach: OcpProblem, optimum: Solution, burst: Inputs, replayed
 
     # each candidate: the smallest limit state, the input in words, as a control, its bang-bang arcs and T when it
     # is a local optimum of the exact model's reachability among inputs with those arcs
-    candidates: list[tuple[float, str, Inputs | None, tuple[tuple[BangBang, ...], float] | None]] = [
-        (replayed, f"the reachability optimum's replay, T = {optimum.t_final:.4g} s", None, None)
-    ]
+    candidates: list[tuple[float, str, Inputs | None, tuple[tuple[BangBang, ...], float] | None]] = []
+    if optimum is not None:
+        candidates.append((replayed, f"the reachability optimum's replay, T = {optimum.t_final:.4g} s", None, None))
     on_burst, _ = lowest(burst)
     if math.isfinite(on_burst):
         candidates.append((on_burst, "the closest full-excitation burst", burst, None))
@@ -216,7 +217,7 @@ def exact_approach(reach: OcpProblem, optimum: Solution, burst: Inputs, replayed
         control = arcs_control(reach.model, full, [np.array([]) for _ in full], t_best)
         words = f"{ExactSwitching.phrase(full)}, {until(t_best)}, simulated on the exact model"
         candidates.append((phi, words, control, (full, t_best)))
-    own = bang_bang_structure(optimum)
+    own = bang_bang_structure(optimum) if optimum is not None else None
     if own is not None and own != full:
         shot = shoot_switches(optimum, reach, structure=own)
         if shot is not None and math.isfinite(shot.min_limit_state):
@@ -225,6 +226,8 @@ def exact_approach(reach: OcpProblem, optimum: Solution, burst: Inputs, replayed
             words += "converged" if converged else shot.message
             local = (shot.inputs, shot.t_final) if converged else None
             candidates.append((shot.min_limit_state, words, shot.control(reach.model), local))
+    if not candidates:
+        return ExactApproach(math.nan, "no simulation on the exact model finished", None, False, on_burst)
     # the smallest, preferring among those within the simulations' noise of it one the first-order test can check
     least = min(c[0] for c in candidates)
     near = [c for c in candidates if c[0] <= least + FIRST_ORDER_NOISE]

@@ -7,6 +7,7 @@ IPOPT solve becomes a :class:`~ocp.solution.Stage` of the returned solution.
 
 from __future__ import annotations
 
+import math
 import re
 import time
 from collections.abc import Callable
@@ -155,44 +156,53 @@ def solve(problem: OcpProblem, options: CollocationOptions | None = None, guess:
 
 def _solve_past_the_burst_search(problem: OcpProblem, options: CollocationOptions, exc: UnreachableByBurst) -> Solution:
     """No burst reaches the target: solve the reachability problem (:mod:`ocp.reach`) from the closest burst, then
-    the problem itself from its optimum if that reaches the target, else raise :class:`~ocp.reach.Unreachable`."""
+    the problem itself from its optimum if that reaches the target on the exact model, or else from the closest
+    exact approach (:func:`~ocp.reach.exact_approach`, also asked when the reachability problem does not converge)
+    if that does; otherwise raise :class:`~ocp.reach.Unreachable` with that approach."""
     reach = reachability_problem(problem)
-    try:
-        closest = solve(reach, options, SimulatedGuess(exc.control))
-    except SolveFailed as failed:
-        raise SolveFailed(
-            f"{exc}; the reachability problem (the smallest phi any input reaches) did not converge either: "
-            f"{failed.status}",
-            failed.status,
-            failed.iterations,
-            failed.iterate,
-            failed.wall_time_s,
-        ) from None
     name = problem.model.limit_state
     unit = problem.model.unit(name)
     target = float(problem.terminal[name])
-    best = replay(closest).min_phi
-    if best <= target + REACH_TOL:
-        solution = solve_by_continuation(problem, options, WarmStart(closest))
-        found = f"started from the reachability optimum, which does (phi = {best:.2e} rad)"
+    horizon = reach.final_time.upper
+    asked = f"the reachability problem (min {name}(T) over every excitation in [0, 1] and T up to {horizon:g} s"
+    try:
+        closest: Solution | None = solve(reach, options, SimulatedGuess(exc.control))
+    except SolveFailed as failed:
+        closest, record = None, failed
+        ended = f"{asked}) did not converge: {failed.status}"
+        best = math.nan
     else:
-        approach = exact_approach(reach, closest, exc.control, best)
-        if approach.phi > target + REACH_TOL or approach.control is None:
-            raise Unreachable(
-                f"unreachable as far as the solver can tell: the closest any input found gets on the exact model is "
-                f"{name} = {approach.phi:.5f} {unit} ({approach.how}); the reachability problem (min {name}(T) over "
-                f"every excitation in [0, 1] and T up to {reach.final_time.upper:g} s, a local optimum) ended "
-                f"{closest.status} at {name}(T) = {closest.objective:.2e} {unit} on the smoothed model and "
-                f"{best:.5f} {unit} on the exact model's replay; the closest full-excitation burst of up to 0.6 s "
-                f"gets to {approach.burst:.5f} {unit} on the exact model ({exc.closest:.5f} {unit} on the smoothed "
-                f"one); the target is {name} = {target:g} {unit}",
-                closest.iterations,
-                {"X": closest.x_points, "U": closest.u, "T": closest.t_final, "objective": closest.objective},
-                closest.wall_time_s,
-                approach.phi,
+        record = closest
+        best = replay(closest).min_phi
+        if best <= target + REACH_TOL:
+            solution = solve_by_continuation(problem, options, WarmStart(closest))
+            found = f"started from the reachability optimum, which does (phi = {best:.2e} rad)"
+            return replace(
+                solution, notes=(*solution.notes, f"no burst reached the target ({exc.closest:.5f} rad): {found}")
             )
-        solution = solve_by_continuation(problem, options, SimulatedGuess(approach.control))
-        found = f"started from {approach.how}, which does on the exact model (phi = {approach.phi:.2e} rad)"
+        ended = (
+            f"{asked}, a local optimum) ended {closest.status} at {name}(T) = {closest.objective:.2e} {unit} on the "
+            f"smoothed model and {best:.5f} {unit} on the exact model's replay"
+        )
+    approach = exact_approach(reach, closest, exc.control, best)
+    if approach.phi > target + REACH_TOL or approach.control is None:
+        iterate = (
+            record.iterate
+            if closest is None
+            else {"X": closest.x_points, "U": closest.u, "T": closest.t_final, "objective": closest.objective}
+        )
+        raise Unreachable(
+            f"unreachable as far as the solver can tell: the closest any input found gets on the exact model is "
+            f"{name} = {approach.phi:.5f} {unit} ({approach.how}); {ended}; the closest full-excitation burst of up "
+            f"to 0.6 s gets to {approach.burst:.5f} {unit} on the exact model ({exc.closest:.5f} {unit} on the "
+            f"smoothed one); the target is {name} = {target:g} {unit}",
+            record.iterations,
+            iterate,
+            record.wall_time_s,
+            approach.phi,
+        )
+    solution = solve_by_continuation(problem, options, SimulatedGuess(approach.control))
+    found = f"started from {approach.how}, which does on the exact model (phi = {approach.phi:.2e} rad)"
     return replace(solution, notes=(*solution.notes, f"no burst reached the target ({exc.closest:.5f} rad): {found}"))
 
 

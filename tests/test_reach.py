@@ -4,6 +4,7 @@ reported unreachable with the closest approach found."""
 
 from __future__ import annotations
 
+import importlib
 import json
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 from dynamics import KneeParameters
 from ocp import CollocationOptions, FreeTime, IpoptSettings, solve
+from ocp.guess import UnreachableByBurst, guess_run
 from ocp.objectives import MinimizeFinalOutput, objective_from_json
 from ocp.reach import (
     FIRST_ORDER_NOISE,
@@ -20,6 +22,7 @@ from ocp.reach import (
     full_excitation,
     reachability_problem,
 )
+from ocp.solution import SolveFailed
 from ocp.switching import BangBang
 from problems.cli import main
 from problems.min_time import min_time_extension
@@ -117,3 +120,23 @@ def test_the_command_line_exits_1_with_the_certificate(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1
     assert err[-1].startswith(f"kneeocp: solve failed: {UNREACHABLE}: unreachable as far as the solver can tell: ")
+
+
+def test_a_failed_reachability_solve_still_reports_the_exact_approach(monkeypatch):
+    # the reachability NLP ends Maximum_Iterations_Exceeded (forced here): the verdict is still Unreachable_Target,
+    # with full excitation's 0.16930 rad on the exact model (as in the test above) and IPOPT's status in its words
+    module = importlib.import_module("ocp.solve")
+    problem = min_time_extension("minimal", KneeParameters().replace(Fmax=1500.0))
+    with pytest.raises(UnreachableByBurst) as burst:
+        guess_run(problem)
+
+    def failing(*_args, **_kwargs):
+        raise SolveFailed("stopped", "Maximum_Iterations_Exceeded", 3000, {"T": 0.5}, 4.0)
+
+    monkeypatch.setattr(module, "solve", failing)
+    with pytest.raises(Unreachable) as caught:
+        module._solve_past_the_burst_search(problem, QUIET40, burst.value)
+    exc = caught.value
+    assert exc.status == UNREACHABLE and exc.iterations == 3000 and exc.iterate == {"T": 0.5}
+    assert exc.best == pytest.approx(0.16930, abs=1e-5)
+    assert "T up to 1 s) did not converge: Maximum_Iterations_Exceeded; the closest full-excitation burst" in str(exc)

@@ -393,7 +393,8 @@ def unreachable() -> dict[str, Any]:
         return row | {"outcome": "solved", "status": s["status"], "final_time": s["final_time"], "message": ""}
     message = " ".join(done.stderr.strip().splitlines()[-1].split()).removeprefix("kneeocp: solve failed: ")
     status, _, words = message.partition(": ")
-    closest = words.split("gets is phi = ", 1)[1].split(" ", 1)[0] if "gets is phi = " in words else ""
+    marker = "gets on the exact model is phi = "
+    closest = words.split(marker, 1)[1].split(" ", 1)[0] if marker in words else ""
     outcome = "unreachable" if status == "Unreachable_Target" else "failed"
     return row | {"outcome": outcome, "status": status, "closest_phi": closest, "message": words}
 
