@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from . import components as C
-from .components import Expr, Smoothing
+from .components import Expr, Smoothing, recording_breakpoints
 from .parameters import Hamstrings, KneeParameters
 
 UNITS: Mapping[str, str] = {
@@ -351,6 +351,27 @@ def outputs_function(model: Model, smoothing: Smoothing | None = None) -> ca.Fun
         )
     return ca.Function(
         f"{_fname(model)}_outputs_{_tag(smoothing)}", [x, u, pv], [out[k] for k in names], ["x", "u", "p"], names
+    )
+
+
+@functools.cache
+def breakpoints_function(model: Model, smoothing: Smoothing | None = None) -> ca.Function:
+    """``casadi.Function`` ``(x, u, p) -> (b, w)``: the argument ``b`` of every primitive of the model (with
+    ``smoothing``) that depends on the states or inputs, and its smoothing width ``w`` (0 where exact;
+    ``dynamics.components.recording_breakpoints``). Where an entry of ``b`` changes sign the exact model has a kink,
+    smoothed over ``|b| < w``: a collocation polynomial cannot follow it inside an interval if the interval spans
+    much more than ``w`` of ``b`` (``ocp.refine.kink_cuts`` cuts there)."""
+    x, u, pv, p = _symbols(model)
+    with recording_breakpoints() as found:
+        model.evaluate(x, u, p, smoothing)
+    z = ca.vertcat(x, u)
+    kept = [(b, w) for b, w in found if isinstance(b, ca.SX) and ca.depends_on(b, z)]
+    return ca.Function(
+        f"{_fname(model)}_breakpoints_{_tag(smoothing)}",
+        [x, u, pv],
+        [ca.vertcat(*[b for b, _ in kept]), ca.DM([w for _, w in kept])],
+        ["x", "u", "p"],
+        ["b", "w"],
     )
 
 

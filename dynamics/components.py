@@ -27,6 +27,9 @@ A trajectory that never enters a window is therefore simulated identically by bo
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Any
 
@@ -65,6 +68,27 @@ class Smoothing:
 
 # --- primitives -------------------------------------------------------------------------------------
 
+_RECORDED: ContextVar[list[tuple[Expr, float]] | None] = ContextVar("recorded_breakpoints", default=None)
+
+
+@contextmanager
+def recording_breakpoints() -> Iterator[list[tuple[Expr, float]]]:
+    """Inside this context every primitive appends its argument and smoothing width (0 when exact) to the list it
+    yields: where an argument changes sign, the exact model has a kink (the breakpoint of a ``ramp``, ``step`` or
+    ``cbrt``; see ``dynamics.base.breakpoints_function``)."""
+    found: list[tuple[Expr, float]] = []
+    token = _RECORDED.set(found)
+    try:
+        yield found
+    finally:
+        _RECORDED.reset(token)
+
+
+def _record(x: Expr, eps: float | None) -> None:
+    found = _RECORDED.get()
+    if found is not None:
+        found.append((x, 0.0 if eps is None else float(eps)))
+
 
 def _unit_step(t: Expr) -> Expr:
     """Quintic smoothstep on ``u = (t + 1)/2``: 0 for ``t ≤ −1``, 1 for ``t ≥ 1``, C² in between."""
@@ -74,6 +98,7 @@ def _unit_step(t: Expr) -> Expr:
 
 def ramp(x: Expr, eps: float | None) -> Expr:
     """``max(0, x)``; smoothed (``eps`` given): the integral of :func:`step`, exact for ``|x| ≥ eps``."""
+    _record(x, eps)
     if eps is None:
         return ca.fmax(x, 0.0)
     u = ca.fmin(ca.fmax(0.5 * (x / eps + 1.0), 0.0), 1.0)
@@ -83,6 +108,7 @@ def ramp(x: Expr, eps: float | None) -> Expr:
 
 def step(x: Expr, eps: float | None) -> Expr:
     """Heaviside ``1 if x >= 0 else 0``; smoothed: a quintic (C²) ramp from 0 at ``−eps`` to 1 at ``+eps``."""
+    _record(x, eps)
     if eps is None:
         return ca.if_else(x >= 0, 1.0, 0.0)
     return _unit_step(x / eps)
@@ -95,6 +121,7 @@ def clip(x: Expr, lo: Expr, hi: Expr, eps: float | None) -> Expr:
 
 def cbrt(x: Expr, eps: float | None) -> Expr:
     """Real cube root; smoothed: the odd quintic matching value, slope and curvature at ``±eps`` (C²)."""
+    _record(x, eps)
     exact = ca.sign(x) * ca.fabs(x) ** (1.0 / 3.0)
     if eps is None:
         return ca.if_else(ca.fabs(x) < _CBRT_CHORD, x * _CBRT_CHORD ** (-2.0 / 3.0), exact)

@@ -6,8 +6,9 @@ limit state (the knee's ``φ``) within an absolute tolerance, every other state 
 If it misses, each mesh interval's *local* error is measured — the optimiser's own (smoothed) model integrated
 across that interval alone from the optimiser's state at its start, under its constant inputs — and every interval
 whose local error exceeds its share of the tolerance, or whose interpolant dips below ``φ = 0`` between collocation
-points, is split into equal parts; the problem is re-solved warm on the new mesh (and guarded again), until the
-replay meets the accuracy or the round or interval budget is spent. This is the h-part of GPOPS-II's hp-adaptive
+points, is split: at the kinks of the exact model it contains (:func:`kink_cuts`), else into equal parts. The
+problem is re-solved warm on the new mesh (and guarded again), until the replay meets the accuracy or the round
+or interval budget is spent. This is the h-part of GPOPS-II's hp-adaptive
 refinement, with the exact-model replay as the error estimate. Where the mesh is not the cause — the control
 replayed on the optimiser's own smoothed model follows the optimiser, the exact model does not — the model's
 smoothing is narrowed instead and the problem re-solved on the same mesh.
@@ -26,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from dynamics import SimulationFailed, simulate
+from dynamics.base import breakpoints_function
 
 from .backoff import guard_hyperextension
 from .guess import WarmStart
@@ -215,10 +217,65 @@ def dips(solution: Solution, per_interval: int = 20) -> np.ndarray:
     return values.min(axis=1) < -HYPEREXTENSION_TOLERANCE
 
 
-def split_layout(layout: MeshLayout, parts: np.ndarray) -> MeshLayout:
-    """``layout`` with interval ``k`` cut into ``parts[k]`` equal intervals (``input_scaling`` kept)."""
-    fractions = np.repeat(layout.array() / parts, parts)
-    return MeshLayout(tuple(fractions), layout.input_scaling)
+def split_layout(layout: MeshLayout, parts: np.ndarray, cuts: dict[int, list[float]] | None = None) -> MeshLayout:
+    """``layout`` with interval ``k`` cut into ``parts[k]`` equal intervals, or at ``cuts[k]`` (fractions of the
+    interval, increasing) where given (``input_scaling`` kept)."""
+    cuts = cuts or {}
+    widths = layout.array()
+    pieces = [
+        widths[k] * np.diff(np.concatenate([[0.0], cuts[k], [1.0]])) if cuts.get(k) else np.full(p, widths[k] / p)
+        for k, p in enumerate(parts)
+    ]
+    return MeshLayout(tuple(np.concatenate(pieces)), layout.input_scaling)
+
+
+KINK_SAMPLES = 50
+"""Points per interval at which :func:`kink_cuts` evaluates the exact model's breakpoint arguments."""
+
+KINK_MARGIN = 0.02
+"""A sign change within this fraction of an interval's ends (or of the previous cut) is not cut at: the node is
+there."""
+
+KINK_SHARPNESS = 10.0
+"""A kink is cut at only when its argument spans more than this many smoothing widths over the interval: a wider
+smoothing than that is a transition the interval's polynomial follows (the max-force problems' wide activation
+window, problems/smoothing.py)."""
+
+
+def kink_cuts(solution: Solution, k: int, samples: int = KINK_SAMPLES) -> list[float]:
+    """Where inside interval ``k`` (fractions of it, increasing) the optimiser's interpolant crosses a sharp kink of
+    its model: a sign change of an argument of :func:`dynamics.base.breakpoints_function` under the interval's
+    inputs that spans more than :data:`KINK_SHARPNESS` smoothing widths over the interval, placed by linear
+    interpolation between ``samples + 1`` points. A polynomial cannot follow a kink inside an interval, but can on
+    each side of a node placed at it; empty when there is none (or more than ``MAX_SPLIT − 1``: the interval is
+    then cut into equal parts only; :func:`with_kinks`)."""
+    nodes = solution.t
+    tt = np.linspace(nodes[k], nodes[k + 1], samples + 1)
+    f = breakpoints_function(solution.model, solution.problem.smoothing)
+    u = np.repeat(solution.control(np.array([0.5 * (nodes[k] + nodes[k + 1])])), tt.size, axis=1)
+    p = np.repeat(np.asarray(solution.problem.params.vector())[:, None], tt.size, axis=1)
+    b, w = (np.asarray(v) for v in f.map(tt.size)(solution.evaluate(tt), u, p))
+    s = (tt - nodes[k]) / (nodes[k + 1] - nodes[k])
+    found = []
+    for row, width in zip(b, w[:, 0], strict=True):
+        if np.ptp(row) <= KINK_SHARPNESS * width:
+            continue
+        for j in np.flatnonzero(np.sign(row[:-1]) * np.sign(row[1:]) < 0):
+            found.append(s[j] + (s[j + 1] - s[j]) * row[j] / (row[j] - row[j + 1]))
+    cuts: list[float] = []
+    for c in sorted(found):
+        if KINK_MARGIN < c < 1.0 - KINK_MARGIN and (not cuts or c - cuts[-1] > KINK_MARGIN):
+            cuts.append(float(c))
+    return cuts if len(cuts) <= MAX_SPLIT - 1 else []
+
+
+def with_kinks(parts: int, kinks: list[float]) -> list[float]:
+    """The cuts of an interval split into ``parts`` equal parts, with a cut at each of ``kinks`` (fractions of the
+    interval) and without the equal cuts within :data:`KINK_MARGIN` of one: the equal parts take the smooth error,
+    the kink cuts the kinks (a kink cut alone left the minimal model's max-force impulse uncertified)."""
+    equal = [j / parts for j in range(1, parts)]
+    kept = [c for c in equal if all(abs(c - k) > KINK_MARGIN for k in kinks)]
+    return sorted([*kinks, *kept])
 
 
 def parts_to_split(errors: np.ndarray, dipping: np.ndarray, order: int) -> np.ndarray:
@@ -252,11 +309,11 @@ near the previous mesh's optimum the exact Hessian converges where L-BFGS's dual
 500 without convergence; docs/decisions.md#max-force-timing). A re-solve that converges with L-BFGS is unchanged."""
 
 
-def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProblem) -> Solution:
+def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProblem, second_try: bool = True) -> Solution:
     """``problem`` solved on ``layout``, warm-started from ``solution`` (primal, :data:`ocp.solve.WARM_IPOPT`), then
     guarded against hyperextension like every solve (the back-off measured anew on the new mesh). An L-BFGS re-solve
     that spends its iterations is tried once more with :data:`FALLBACK_HESSIAN` (both tries' iterations and
-    seconds counted)."""
+    seconds counted) unless ``second_try`` is off (a mesh with kink cuts, whose equal split is tried next)."""
     options = solution.options
     ipopt = options.ipopt
     warm_options = replace(
@@ -268,7 +325,7 @@ def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProble
     try:
         resolved = solve_on_mesh(problem, warm_options, WarmStart(solution), layout, role="refine")
     except SolveFailed as exc:
-        if exc.status != "Maximum_Iterations_Exceeded" or ipopt.hessian != "limited-memory":
+        if not second_try or exc.status != "Maximum_Iterations_Exceeded" or ipopt.hessian != "limited-memory":
             raise
         exact = replace(warm_options, ipopt=replace(warm_options.ipopt, hessian=FALLBACK_HESSIAN))
         resolved = solve_on_mesh(problem, exact, WarmStart(solution), layout, role="refine")
@@ -347,6 +404,7 @@ def refine(
         if round_index == max_rounds:
             reason += f"; {max_rounds} refinement rounds spent"
             break
+        plain = None  # the split without kink cuts, when the kink cuts changed it (tried if their re-solve fails)
         if smoothing_cause:
             if sharpenings == max_sharpenings:
                 reason += (
@@ -362,16 +420,31 @@ def refine(
             if not np.any(parts > 1):
                 # no interval misses on its own but their errors add up along the replay: halve the largest ones
                 parts[local >= 0.25 * local[worst]] = 2
-            layout, change = split_layout(current.mesh, parts), f"the re-solve on {int(parts.sum())} intervals"
+            # an interval with a sharp kink of its model inside is also cut there
+            cuts = {int(k): with_kinks(parts[k], kink_cuts(current, int(k))) for k in np.flatnonzero(parts > 1)}
+            layout = split_layout(current.mesh, parts, cuts)
+            equal = split_layout(current.mesh, parts)
+            plain = equal if equal.n_intervals != layout.n_intervals or equal.fractions != layout.fractions else None
+            change = f"the re-solve on {layout.n_intervals} intervals"
         if layout.n_intervals > max_intervals:
             reason += f"; refining to {layout.n_intervals} intervals would exceed the budget of {max_intervals}"
             break
         started = time.perf_counter()
         try:
-            resolved = resolve_on_layout(current, layout, problem)
+            resolved = resolve_on_layout(current, layout, problem, second_try=plain is None)
         except SolveFailed as exc:
-            reason += f"; {change} failed: {exc.status}"
-            break
+            if plain is None:
+                reason += f"; {change} failed: {exc.status}"
+                break
+            # the kink cuts' mesh did not converge: the equal split's, as without them (its iterations counted)
+            try:
+                resolved = resolve_on_layout(current, plain, problem)
+            except SolveFailed as again:
+                reason += (
+                    f"; {change} failed: {exc.status}, on {plain.n_intervals} without the kink cuts: {again.status}"
+                )
+                break
+            resolved = replace(resolved, iterations=exc.iterations + resolved.iterations)
         iterations, seconds = resolved.iterations, time.perf_counter() - started
         current = _combined(current, resolved)
     return Refinement(current, tuple(rounds), accuracy, False, reason)

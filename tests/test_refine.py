@@ -6,16 +6,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynamics import get_model
+from dynamics import KneeParameters, get_model
+from dynamics.base import breakpoints_function
+from dynamics.components import Smoothing
 from ocp import CollocationOptions, IpoptSettings, MeshLayout, solve
 from ocp.refine import (
     HYPEREXTENSION_TOLERANCE,
     Accuracy,
+    kink_cuts,
     local_errors,
     parts_to_split,
     refine,
     split_layout,
+    with_kinks,
 )
+from ocp.solution import SolveFailed
 from problems.min_time import min_time_extension
 
 # The default minimal-model optimum (LGR-3, N = 100; docs/decisions.md and the README's main job): its replay
@@ -28,6 +33,75 @@ def test_split_layout_cuts_intervals_into_equal_parts():
     layout = split_layout(MeshLayout((0.5, 0.25, 0.25), input_scaling=1.0), np.array([2, 1, 3]))
     np.testing.assert_allclose(layout.fractions, [0.25, 0.25, 0.25, 1 / 12, 1 / 12, 1 / 12], rtol=1e-15)
     assert layout.input_scaling == 1.0
+
+
+def test_split_layout_cuts_at_given_fractions_where_given():
+    layout = MeshLayout((0.5, 0.25, 0.25), input_scaling=1.0)
+    cut = split_layout(layout, np.array([2, 1, 3]), {0: [0.1, 0.6], 2: []})
+    np.testing.assert_allclose(cut.fractions, [0.05, 0.25, 0.2, 0.25, 1 / 12, 1 / 12, 1 / 12], rtol=1e-15)
+
+
+def test_breakpoints_hold_the_reduced_models_activation_threshold():
+    # one argument of the exact reduced model's primitives is a - c (spec 5.22, c = 0.01): it reads 0.29 at a = 0.3
+    # and 0.49 at a = 0.5, whatever the other states; exact, its smoothing width is 0, smoothed it is the
+    # Smoothing's activation width (1e-3)
+    model = get_model("reduced")
+    p = KneeParameters()
+    x = model.rest_state(p)
+    for smoothing, width in ((None, 0.0), (Smoothing(), Smoothing().activation)):
+        f = breakpoints_function(model, smoothing)
+        values = []
+        for a in (0.3, 0.5):
+            x[model.index("a")] = a
+            b, w = (np.asarray(v).ravel() for v in f(x, [1.0], p.vector()))
+            values.append(b)
+        rows = np.flatnonzero(np.isclose(values[0], 0.29, atol=1e-12) & np.isclose(values[1], 0.49, atol=1e-12))
+        assert rows.size >= 1 and np.all(w[rows] == width)
+
+
+@pytest.fixture(scope="module")
+def reduced_min_time():
+    return solve(min_time_extension("reduced"), CollocationOptions(ipopt=QUIET))
+
+
+def test_kink_cuts_put_a_node_where_the_activation_crosses_c(reduced_min_time):
+    # from rest (a = 0) under n = 1, a = 1 - exp(-t / tau_act) crosses c = 0.01 at t = -tau_act ln(0.99) = 12.06 us,
+    # 0.1065 into the first interval (113 us); the cut is there to 1e-4 of the interval (measured 5e-6). The other
+    # cut (0.078) is the fibre velocity leaving zero; the fibre length passing a kink of the parallel spring (at
+    # 0.670) spans fewer than KINK_SHARPNESS smoothing widths over the interval and is not cut
+    sol = reduced_min_time
+    p = KneeParameters()
+    t_c = -p.tau_act * np.log(1.0 - p.c)
+    cuts = kink_cuts(sol, 0)
+    assert len(cuts) == 2 and cuts[0] == pytest.approx(0.078, abs=1e-3)
+    assert abs(cuts[1] - t_c / (sol.t[1] - sol.t[0])) < 1e-4
+    assert kink_cuts(sol, 50) == []  # mid-motion, full excitation: nothing switches inside an interval
+
+
+def test_with_kinks_keeps_the_equal_cuts_away_from_the_kinks():
+    assert with_kinks(2, []) == [0.5]
+    assert with_kinks(2, [0.078, 0.1065]) == [0.078, 0.1065, 0.5]
+    assert with_kinks(3, [0.34]) == [0.34, 2 / 3]  # 1/3 is within KINK_MARGIN (0.02) of the kink
+
+
+def test_a_failed_re_solve_on_the_kink_cuts_is_tried_on_the_equal_split(reduced_min_time, monkeypatch):
+    # the reduced min-time optimum's first interval has two kinks (above): its split has 4 parts, the equal one 2;
+    # when the first fails (forced), the equal split is re-solved, and the failed try's iterations are counted
+    import ocp.refine as refine_module
+
+    real = refine_module.resolve_on_layout
+    layouts = []
+
+    def first_fails(solution, layout, problem, second_try=True):
+        layouts.append((layout.n_intervals, second_try))
+        if len(layouts) == 1:
+            raise SolveFailed("forced", "Maximum_Iterations_Exceeded", 500, {}, 1.0)
+        return real(solution, layout, problem, second_try)
+
+    monkeypatch.setattr(refine_module, "resolve_on_layout", first_fails)
+    result = refine(reduced_min_time, max_rounds=1)
+    assert layouts[:2] == [(103, False), (101, True)]  # the kink cuts' try gets no exact-Hessian second try
+    assert result.rounds[1].n_intervals == 101 and result.rounds[1].iterations >= 500
 
 
 def test_parts_follow_the_schemes_order():
@@ -123,3 +197,14 @@ def test_a_mesh_that_meets_the_accuracy_on_its_own_model_narrows_the_smoothing_f
     assert result.certified and len(result.rounds) == 2
     assert last.n_intervals == first.n_intervals == 100 and last.smoothing_narrowed == 10.0
     assert last.replay_error <= 1.0
+
+
+@pytest.mark.slow
+def test_the_reduced_min_time_optimum_certifies_in_two_re_solves(reduced_min_time):
+    # the kink cuts take the first re-solve's own-model error below the tolerance, so the second narrows the
+    # smoothing and meets the accuracy (three re-solves with equal splits: 100 -> 101 -> 102 -> 102, measured)
+    result = refine(reduced_min_time)
+    assert result.certified
+    assert [r.n_intervals for r in result.rounds] == [100, 103, 103]
+    assert result.rounds[1].own_model_error < 1.0 and result.rounds[2].smoothing_narrowed == 10.0
+    assert result.rounds[2].replay_error < 0.1
