@@ -5,9 +5,9 @@ The guess search of a problem with a target angle tries full-excitation bursts; 
 asks the question itself: minimise ``φ(T)`` over every admissible input and free ``T``, with the problem's own
 model, start, bounds and horizon but without its terminal conditions. ``ocp.solve`` solves it; if its optimum
 (replayed on the exact model) gets within :data:`~ocp.guess.REACH_TOL` of the target, the original problem is
-solved from it. Otherwise the question is asked on the exact model (:func:`exact_approach`): the reachability
-problem shot with full excitation and with the optimum's own bang-bang arcs, the closest burst simulated, and the
-best of them tested for first-order optimality over every input (:func:`first_order_check`). A candidate that
+solved from it. Otherwise the question is asked on the exact model (:func:`exact_approach`): full excitation and
+the closest burst simulated there, the reachability problem shot there with the optimum's own bang-bang arcs, and
+the best of them tested for first-order optimality over every input (:func:`first_order_check`). A candidate that
 reaches the target starts the original problem; else the target is reported :class:`Unreachable` with that
 closest exact approach and its test.
 """
@@ -157,9 +157,10 @@ def first_order_check(
 class ExactApproach:
     """The closest approach to the target found on the exact (unsmoothed) model: the smallest limit state ``phi``
     [its unit] any candidate input reached there, the input in words (``how``) and as a control (``control``, to
-    start the problem from when it reaches the target), whether it is a converged shot (a local optimum of the
-    exact model's reachability among inputs with its arcs: ``local_optimum``), and what the burst search's closest
-    burst reaches on the exact model (``burst``)."""
+    start the problem from when it reaches the target), whether it is a local optimum of the exact model's
+    reachability among inputs with its arcs (full excitation at its best ``T``, or a converged shot:
+    ``local_optimum``), what the burst search's closest burst reaches on the exact model (``burst``) and the
+    first-order test of a local optimum (``first_order``)."""
 
     phi: float
     how: str
