@@ -6,10 +6,10 @@ limit state (the knee's ``φ``) within an absolute tolerance, every other state 
 If it misses, each mesh interval's *local* error is measured — the optimiser's own (smoothed) model integrated
 across that interval alone from the optimiser's state at its start, under its constant inputs — and every interval
 whose local error exceeds its share of the tolerance, or whose interpolant dips below ``φ = 0`` between collocation
-points, is split: at the kinks of the exact model it contains (:func:`kink_cuts`), else into equal parts. The
-problem is re-solved warm on the new mesh (and guarded again), until the replay meets the accuracy or the round
-or interval budget is spent. This is the h-part of GPOPS-II's hp-adaptive
-refinement, with the exact-model replay as the error estimate. Where the mesh is not the cause — the control
+points, is split into equal parts and also at each sharp kink of its model inside it (:func:`kink_cuts`; if that
+mesh's re-solve fails, the equal split's). The problem is re-solved warm on the new mesh (and guarded again),
+until the replay meets the accuracy or the round or interval budget is spent. This is the h-part of GPOPS-II's
+hp-adaptive refinement, with the exact-model replay as the error estimate. Where the mesh is not the cause — the control
 replayed on the optimiser's own smoothed model follows the optimiser, the exact model does not — the model's
 smoothing is narrowed instead and the problem re-solved on the same mesh.
 
@@ -230,7 +230,7 @@ def split_layout(layout: MeshLayout, parts: np.ndarray, cuts: dict[int, list[flo
 
 
 KINK_SAMPLES = 50
-"""Points per interval at which :func:`kink_cuts` evaluates the exact model's breakpoint arguments."""
+"""Points per interval at which :func:`kink_cuts` evaluates the model's breakpoint arguments."""
 
 KINK_MARGIN = 0.02
 """A sign change within this fraction of an interval's ends (or of the previous cut) is not cut at: the node is
