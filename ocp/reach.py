@@ -92,6 +92,10 @@ class FirstOrder:
     at_horizon: bool
     dt: float
     time_change: float
+    phi_final: float = math.nan
+    """``φ(T)`` [rad] under the tested input."""
+    best_move: Inputs | None = None
+    """The input with the move that lowered ``φ(T)`` most (``None`` when none did): a closer approach, simulated."""
 
     @property
     def holds(self) -> bool:
@@ -100,7 +104,10 @@ class FirstOrder:
     def describe(self) -> str:
         if self.lowered:
             name, a, b, d = min(self.lowered, key=lambda x: x[3])
-            return f"not first-order optimal: {name} off its bound on [{a:.3g}, {b:.3g}] s lowers phi(T) by {-d:.2g}"
+            return (
+                f"not first-order optimal: {name} moved {FIRST_ORDER_STEP:g} off its bound on [{a:.3g}, {b:.3g}] s "
+                f"lowers phi(T) by {-d:.2g}"
+            )
         if not self.holds:
             return f"not first-order optimal: moving T by {self.dt:.2g} s lowers phi(T) by {-self.time_change:.2g}"
         end = (
@@ -140,7 +147,7 @@ def first_order_check(
     phi0 = float(nominal.value_at(name, T))
     later = [] if at_horizon else [float(nominal.value_at(name, T + dt))]
     time_change = min([float(nominal.value_at(name, T - dt)), *later]) - phi0
-    lowered, changes = [], []
+    lowered, changes, best = [], [], (0.0, None)
     for i, b in enumerate(arcs):
         for k in range(mids.size):
             levels = base.copy()
@@ -149,8 +156,16 @@ def first_order_check(
             change = float(run(levels, T).value_at(name, T)) - phi0
             if change < -FIRST_ORDER_NOISE:
                 lowered.append((b.name, float(edges[k]), float(edges[k + 1]), change))
+                if change < best[0]:
+                    best = (change, levels)
             changes.append(change)
-    return FirstOrder(mids.size * len(arcs), tuple(lowered), float(min(changes)), at_horizon, dt, time_change)
+    moved = None
+    if best[1] is not None:
+        levels = best[1]
+        moved = Inputs(model.input_names, {b.name: PiecewiseConstant(edges, levels[i]) for i, b in enumerate(arcs)})
+    return FirstOrder(
+        mids.size * len(arcs), tuple(lowered), float(min(changes)), at_horizon, dt, time_change, phi0, moved
+    )
 
 
 @dataclass(frozen=True)
@@ -236,4 +251,9 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
     first = first_order_check(reach, *local) if local is not None else None
     if first is not None:
         how = f"{how}; {first.describe()}"
+        if first.best_move is not None:
+            # the test's best move is a closer approach, simulated on the exact model: it is reported as the closest
+            phi = first.phi_final + min(m[3] for m in first.lowered)
+            how = f"{how}, to {name}(T) = {phi:.5f}: that input is the closest found"
+            control = first.best_move
     return ExactApproach(phi, how, control, local is not None, on_burst, first)

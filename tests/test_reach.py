@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from dynamics import KneeParameters
+from dynamics import KneeParameters, simulate
 from ocp import CollocationOptions, FreeTime, IpoptSettings, solve
 from ocp.guess import UnreachableByBurst, guess_run
 from ocp.objectives import MinimizeFinalOutput, objective_from_json
@@ -74,7 +74,14 @@ def test_first_order_check_rejects_a_silent_muscle_and_names_the_window():
     assert not check.holds and len(check.lowered) == 12
     name, start, end, change = min(check.lowered, key=lambda m: m[3])
     assert name == "n" and (start, end) == pytest.approx((0.8, 0.85)) and change == pytest.approx(-0.037, abs=5e-4)
-    assert check.describe() == "not first-order optimal: n off its bound on [0.8, 0.85] s lowers phi(T) by 0.037"
+    assert (
+        check.describe()
+        == "not first-order optimal: n moved 0.05 off its bound on [0.8, 0.85] s lowers phi(T) by 0.037"
+    )
+    # that move is a closer approach: simulated on the exact model it reaches phi(T) = phi_final + change
+    problem = _weak_reach()
+    moved = simulate(problem.model, problem.params, check.best_move, 1.0, problem.initial_state(), rtol=1e-10)
+    assert moved.value_at("phi", 1.0) == pytest.approx(check.phi_final + change, abs=1e-8)
 
 
 @pytest.mark.slow
