@@ -67,7 +67,7 @@ def reduced_min_time():
 def test_kink_cuts_put_a_node_where_the_activation_crosses_c(reduced_min_time):
     # from rest (a = 0) under n = 1, a = 1 - exp(-t / tau_act) crosses c = 0.01 at t = -tau_act ln(0.99) = 12.06 us,
     # 0.1065 into the first interval (113 us); the cut is there to 1e-4 of the interval (measured 5e-6). The other
-    # cut (0.078) is the fibre velocity leaving zero; the fibre length passing a kink of the parallel spring (at
+    # cut (0.078) is the fibre velocity changing sign; the fibre length passing a kink of the parallel spring (at
     # 0.670) spans fewer than KINK_SHARPNESS smoothing widths over the interval and is not cut
     sol = reduced_min_time
     p = KneeParameters()
