@@ -20,13 +20,21 @@ from typing import Any
 
 import numpy as np
 
-from dynamics import Inputs, PiecewiseConstant, SimulationFailed, simulate
+from dynamics import Inputs, PiecewiseConstant, SimulationFailed
 
 from .collocation import input_bounds
 from .objectives import MinimizeFinalOutput
 from .problem import FreeTime, OcpProblem
 from .solution import Solution, SolveFailed
-from .switching import HYPEREXTENSION, BangBang, ExactSwitching, arcs_control, bang_bang_structure, shoot_switches
+from .switching import (
+    HYPEREXTENSION,
+    BangBang,
+    ExactSwitching,
+    arcs_control,
+    bang_bang_structure,
+    shoot_switches,
+    simulate_exact,
+)
 
 UNREACHABLE = "Unreachable_Target"
 """The status of :class:`Unreachable` (next to IPOPT's own statuses in records and sweep tables)."""
@@ -139,9 +147,7 @@ def first_order_check(
     def run(levels: np.ndarray, until: float) -> Any:
         ends = np.concatenate([edges[:-1], [until]])
         control = Inputs(model.input_names, {b.name: PiecewiseConstant(ends, levels[i]) for i, b in enumerate(arcs)})
-        return simulate(
-            model, reach.params, control, until, reach.initial_state(), rtol=1e-10, atol_scale=1e-11, smoothing=None
-        )
+        return simulate_exact(reach, control, until)
 
     nominal = run(base, T if at_horizon else T + dt)
     phi0 = float(nominal.value_at(name, T))
@@ -209,9 +215,7 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
     def lowest(control: Inputs) -> tuple[float, float]:
         """The smallest limit state under ``control`` on the exact model over the horizon, and when [s]."""
         try:
-            traj = simulate(
-                reach.model, reach.params, control, horizon, reach.initial_state(), rtol=1e-10, atol_scale=1e-11
-            )
+            traj = simulate_exact(reach, control, horizon)
         except SimulationFailed:
             return math.nan, math.nan
         phi, t = traj.extremum(name, "min")
@@ -228,11 +232,11 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
     on_burst, _ = lowest(burst)
     if math.isfinite(on_burst):
         candidates.append((on_burst, "the closest full-excitation burst", burst, None))
-    phi, t_best = lowest(arcs_control(reach.model, full, [np.array([]) for _ in full], horizon))
+    constant = arcs_control(reach.model, full, [np.array([]) for _ in full], horizon)
+    phi, t_best = lowest(constant)
     if math.isfinite(phi):
-        control = arcs_control(reach.model, full, [np.array([]) for _ in full], t_best)
         words = f"{ExactSwitching.phrase(full)}, {until(t_best)}, simulated on the exact model"
-        candidates.append((phi, words, control, (full, t_best)))
+        candidates.append((phi, words, constant, (full, t_best)))
     own = bang_bang_structure(optimum) if optimum is not None else None
     if own is not None and own != full:
         shot = shoot_switches(optimum, reach, structure=own)

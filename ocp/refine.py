@@ -424,7 +424,7 @@ def refine(
             cuts = {int(k): with_kinks(parts[k], kink_cuts(current, int(k))) for k in np.flatnonzero(parts > 1)}
             layout = split_layout(current.mesh, parts, cuts)
             equal = split_layout(current.mesh, parts)
-            plain = equal if equal.n_intervals != layout.n_intervals or equal.fractions != layout.fractions else None
+            plain = equal if equal != layout else None
             change = f"the re-solve on {layout.n_intervals} intervals"
         if layout.n_intervals > max_intervals:
             reason += f"; refining to {layout.n_intervals} intervals would exceed the budget of {max_intervals}"

@@ -360,20 +360,24 @@ def arcs_control(model: Any, arcs: tuple[BangBang, ...], switches: list[np.ndarr
     return Inputs(model.input_names, controls)
 
 
-def _simulate_arcs(problem: OcpProblem, arcs: tuple[BangBang, ...], switches: list[np.ndarray], T: float) -> Trajectory:
-    """The exact (unsmoothed) model from ``problem``'s initial state to ``T`` under each input's ``arcs`` values,
-    switched at ``switches`` (rtol 1e-10, as the replay)."""
-    model = problem.model
+def simulate_exact(problem: OcpProblem, control: Inputs, T: float) -> Trajectory:
+    """The exact (unsmoothed) model from ``problem``'s initial state to ``T`` [s] under ``control`` (rtol 1e-10,
+    atol 1e-11 of the scales: the tolerances of every exact-model check of a shot)."""
     return simulate(
-        model,
+        problem.model,
         problem.params,
-        arcs_control(model, arcs, switches, T),
+        control,
         T,
         problem.initial_state(),
         rtol=1e-10,
         atol_scale=1e-11,
         smoothing=None,
     )
+
+
+def _simulate_arcs(problem: OcpProblem, arcs: tuple[BangBang, ...], switches: list[np.ndarray], T: float) -> Trajectory:
+    """:func:`simulate_exact` under each input's ``arcs`` values, switched at ``switches``."""
+    return simulate_exact(problem, arcs_control(problem.model, arcs, switches, T), T)
 
 
 def _without_wait(arcs: BangBang, rest: float) -> BangBang:
