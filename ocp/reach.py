@@ -177,18 +177,14 @@ def first_order_check(
 @dataclass(frozen=True)
 class ExactApproach:
     """The closest approach to the target found on the exact (unsmoothed) model: the smallest limit state ``phi``
-    [its unit] any candidate input reached there, the input in words (``how``) and as a control (``control``, to
-    start the problem from when it reaches the target), whether it is a local optimum of the exact model's
-    reachability among inputs with its arcs (full excitation at its best ``T``, or a converged shot:
-    ``local_optimum``), what the burst search's closest burst reaches on the exact model (``burst``) and the
-    first-order test of a local optimum (``first_order``)."""
+    [its unit] any candidate input reached there, the input in words with its first-order test (``how``) and as a
+    control (``control``, to start the problem from when it reaches the target), and what the burst search's
+    closest burst reaches on the exact model (``burst``)."""
 
     phi: float
     how: str
     control: Inputs | None
-    local_optimum: bool
     burst: float
-    first_order: FirstOrder | None = None
 
 
 def full_excitation(problem: OcpProblem) -> tuple[BangBang, ...]:
@@ -247,7 +243,7 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
             local = (shot.inputs, shot.t_final) if converged else None
             candidates.append((shot.min_limit_state, words, shot.control(reach.model), local))
     if not candidates:
-        return ExactApproach(math.nan, "no simulation on the exact model finished", None, False, on_burst)
+        return ExactApproach(math.nan, "no simulation on the exact model finished", None, on_burst)
     # the smallest, preferring among those within the simulations' noise of it one the first-order test can check
     least = min(c[0] for c in candidates)
     near = [c for c in candidates if c[0] <= least + FIRST_ORDER_NOISE]
@@ -260,4 +256,4 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
             phi = first.phi_final + min(m[3] for m in first.lowered)
             how = f"{how}, to {name}(T) = {phi:.5f}: that input is the closest found"
             control = first.best_move
-    return ExactApproach(phi, how, control, local is not None, on_burst, first)
+    return ExactApproach(phi, how, control, on_burst)
