@@ -36,6 +36,12 @@ CVODES_TOLERANCE_FACTOR = 0.1
 across the tendon-stiffness switch at ``Ft = 0`` was far above LSODA's (see
 docs/decisions.md#cvodes-tolerance-factor)."""
 
+CVODES_ADAMS_TOLERANCE_FACTOR = 1e-3
+"""A segment on which CVODES' BDF fails is integrated again by CVODES' Adams method at ``rtol·1e-3`` and
+``atol_scale·1e-3`` before :func:`~dynamics.simulate.simulate`'s scipy fallback: where the fibre velocity comes to
+rest on the force–velocity cube root (infinite slope) BDF collapses; Adams at the tighter tolerance finishes in
+about a fiftieth of Radau's time, as accurately (docs/decisions.md#cvodes-adams-retry)."""
+
 CVODES_MAX_NUM_STEPS = 100_000
 """CVODES' ``max_num_steps``: most internal steps between two output times before it gives up (CV_TOO_MUCH_WORK);
 large enough for a chattering run (see docs/decisions.md#cvodes-max-num-steps)."""
@@ -211,19 +217,27 @@ def cvodes_piece(
     rtol: float,
     atol_scale: float,
     max_step: float,
+    adams: bool = False,
 ) -> Piece:
+    """One input segment ``[ta, tb]`` by CVODES: its BDF method at :data:`CVODES_TOLERANCE_FACTOR` of the nominal
+    tolerances, or with ``adams`` its Adams method at :data:`CVODES_ADAMS_TOLERANCE_FACTOR` of them (the retry of a
+    segment BDF fails on). Raises :class:`SimulationFailed` with CVODES' flag."""
     span = tb - ta
     intervals = _grid_intervals(span)
     step = max_step / span if np.isfinite(max_step) else 0.0
-    tol = CVODES_TOLERANCE_FACTOR
-    integ = cvodes_integrator(model, smoothing, tol * rtol, tol * atol_scale, intervals, step, CVODES_MAX_NUM_STEPS)
+    tol = CVODES_ADAMS_TOLERANCE_FACTOR if adams else CVODES_TOLERANCE_FACTOR
+    options = (("linear_multistep_method", "adams"),) if adams else ()
+    integ = cvodes_integrator(
+        model, smoothing, tol * rtol, tol * atol_scale, intervals, step, CVODES_MAX_NUM_STEPS, options
+    )
     scale = model.state_scale
     na, nb = np.asarray(nfun(ta), dtype=float), np.asarray(nfun(tb), dtype=float)
     try:
         res = integ(x0=x / scale, p=np.concatenate((na, nb, [span], pv)))
     except RuntimeError as exc:
         where = f"[{ta:.6g}, {tb:.6g}] s"
-        raise SimulationFailed(f"{model.name}: cvodes failed on {where}: {_cvodes_message(exc)}") from exc
+        how = "cvodes (Adams)" if adams else "cvodes"
+        raise SimulationFailed(f"{model.name}: {how} failed on {where}: {_cvodes_message(exc)}") from exc
     y = np.asarray(res["xf"]) * scale[:, None]
     if not np.all(np.isfinite(y)):
         raise SimulationFailed(f"{model.name}: cvodes returned non-finite states on [{ta:.6g}, {tb:.6g}] s")

@@ -25,11 +25,12 @@ What cvodes does not do as well:
 * Between samples the Hermite spline is less accurate than LSODA's and Radau's own interpolants at a kink of the
   solution (a state-dependent switch) and just after an input jump; the samples themselves are as accurate as the
   integration (see docs/decisions.md#cvodes-dense-output).
-* Sustained activation of the models with muscle mass (complete, simplified complete): at full extension the
-  fibre velocity comes to rest where the force–velocity cube root's slope is infinite, the step size collapses and
-  CVODES gives up with CV_TOO_MUCH_WORK. ``fallback`` (default Radau) then re-integrates that segment; with
-  ``fallback=None`` the failure raises :class:`SimulationFailed` with CasADi's message (see
-  docs/decisions.md#cvodes-sustained-activation).
+* Sustained activation of the models with muscle mass (complete, simplified complete): where the fibre velocity
+  comes to rest on the force–velocity cube root (infinite slope), BDF's step size collapses and CVODES gives up
+  with CV_TOO_MUCH_WORK (docs/decisions.md#cvodes-sustained-activation). That segment is integrated again by
+  CVODES' Adams method at a thousandth of the tolerances, unless the model is stiff there
+  (:data:`ADAMS_MAX_STIFFNESS`), and if that fails too by ``fallback`` (default Radau); with ``fallback=None`` the
+  first failure raises :class:`SimulationFailed` with CasADi's message (docs/decisions.md#cvodes-adams-retry).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import Model, ode_function
+from .base import Model, jacobian_function, ode_function
 from .components import Smoothing
 from .controls import AFFINE_CONTROLS, AnyInputs, Inputs, as_inputs
 from .integrators import Piece, WorkBudget, cvodes_piece, cvodes_samples, scipy_piece
@@ -64,6 +65,12 @@ MAX_T_FINAL = 3600.0
 MAX_OUTPUT_SAMPLES = 5_000_000
 """Most cvodes output samples of one simulation, over all its input segments (each at least a few hundred: see
 :func:`~dynamics.integrators.cvodes_samples`); more would exhaust the memory before the integration starts."""
+
+ADAMS_MAX_STIFFNESS = 1e6
+"""[1/s] The Adams retry of a segment CVODES' BDF failed on runs only where the fastest mode at the segment's start
+is slower than this (spectral radius of ``∂f/∂x``): Adams is a non-stiff method. The segments it finished start at
+up to 2.3e5 1/s; with ``Mm = 1e-9`` the spectral radius is 2.6e11 1/s and every Adams try ran out of
+steps, 1.4 s each (docs/decisions.md#cvodes-adams-retry)."""
 
 MAX_EVALUATIONS = 1_000_000
 """Default work budget of one simulation: right-hand-side evaluations of the scipy methods (Radau's 24 thesis runs
@@ -107,8 +114,9 @@ def simulate(
     ``method`` is one of :data:`METHODS`. cvodes integrates inputs that are affine between their breakpoints
     (:class:`~dynamics.controls.Passive`, ``Burst``, ``PiecewiseConstant``, ``PiecewiseLinear``). With cvodes,
     ``fallback`` (a scipy method, default Radau) integrates any other input (a callable ``n(t)``) and re-integrates
-    any input segment on which CVODES fails (module docstring: sustained activation of the models with muscle
-    mass); ``Trajectory.method`` and ``message`` say where. ``fallback=None``: no second try, the failure raises.
+    any input segment on which CVODES fails, BDF and then Adams (module docstring: sustained activation of the
+    models with muscle mass); ``Trajectory.method`` and ``message`` say where. ``fallback=None``: no second try,
+    the failure raises.
 
     ``max_evaluations`` and ``max_seconds`` are the work budget of the scipy methods (right-hand-side evaluations
     over the whole simulation, wall time); spent, the simulation raises :class:`SimulationFailed` naming it. The
@@ -156,6 +164,7 @@ def simulate(
         raise SimulationFailed(f"{model.name}: the state derivative at the initial state is not finite: x0 = {x}")
 
     pieces: list[Piece] = []
+    retried: set[str] = set()
     started = time.perf_counter()
     bounds = _segment_times(control, t0, t_final)
     if method == "cvodes":
@@ -177,11 +186,11 @@ def simulate(
             except SimulationFailed as exc:
                 if fallback is None:
                     raise
-                try:
-                    piece = scipy_piece(model, smoothing, x, pv, nfun, ta, tb, fallback, rtol, atol, max_step, budget)
-                except SimulationFailed as again:
-                    raise SimulationFailed(f"{again}; before that, {exc}") from exc
-                notes.append(f"[{ta:.6g}, {tb:.6g}] s with {fallback} after {exc}")
+                piece, how, note = _retry(
+                    model, smoothing, x, pv, nfun, ta, tb, fallback, rtol, atol_scale, max_step, budget, exc
+                )
+                notes.append(note)
+                retried.add(how)
         pieces.append(piece)
         x = piece.y[:, -1]
 
@@ -189,7 +198,7 @@ def simulate(
     y = np.concatenate([pc.y[:, (k > 0) :] for k, pc in enumerate(pieces)], axis=1)
     uvals = np.concatenate([pc.u[:, (k > 0) :] for k, pc in enumerate(pieces)], axis=1)
     wall = time.perf_counter() - started
-    used = method if method != "cvodes" or not notes else f"cvodes+{fallback}"
+    used = method if method != "cvodes" or not retried else "+".join(("cvodes", *sorted(retried)))
     message = "reached the final time" + (f" ({'; '.join(notes)})" if notes else "")
     states = {name: y[i] for i, name in enumerate(model.state_names)}
     stats: dict[str, int] = {}
@@ -216,3 +225,46 @@ def simulate(
         stats=stats,
         _segments=[(ta, tb, pc.sol) for ta, tb, pc in zip(bounds[:-1], bounds[1:], pieces, strict=True)],
     )
+
+
+def _retry(
+    model: Model,
+    smoothing: Smoothing | None,
+    x: np.ndarray,
+    pv: np.ndarray,
+    nfun: Any,
+    ta: float,
+    tb: float,
+    fallback: str,
+    rtol: float,
+    atol_scale: float,
+    max_step: float,
+    budget: WorkBudget,
+    failure: SimulationFailed,
+) -> tuple[Piece, str, str]:
+    """A segment CVODES' BDF failed on: CVODES' Adams method at a thousandth of the tolerances, then ``fallback``
+    (docs/decisions.md#cvodes-adams-retry); the piece, which finished it (``"Adams"`` or ``fallback``) and the
+    note saying so."""
+    where = f"[{ta:.6g}, {tb:.6g}] s"
+    causes = [str(failure)]
+    rho = stiffness(model, smoothing, x, nfun(ta), pv)
+    if rho <= ADAMS_MAX_STIFFNESS:
+        try:
+            piece = cvodes_piece(model, smoothing, x, pv, nfun, ta, tb, rtol, atol_scale, max_step, adams=True)
+            return piece, "Adams", f"{where} with cvodes' Adams method after {failure}"
+        except SimulationFailed as adams:
+            causes.append(str(adams))
+    else:
+        causes.append(f"too stiff for Adams: spectral radius {rho:.3g} 1/s > ADAMS_MAX_STIFFNESS")
+    atol = atol_scale * model.state_scale
+    try:
+        piece = scipy_piece(model, smoothing, x, pv, nfun, ta, tb, fallback, rtol, atol, max_step, budget)
+    except SimulationFailed as again:
+        raise SimulationFailed(f"{again}; before that, " + "; before that, ".join(reversed(causes))) from failure
+    return piece, fallback, f"{where} with {fallback} after " + "; then ".join(causes)
+
+
+def stiffness(model: Model, smoothing: Smoothing | None, x: np.ndarray, u: np.ndarray, pv: np.ndarray) -> float:
+    """The spectral radius [1/s] of ``∂f/∂x`` at ``(x, u)``: how fast the fastest mode of the model is there."""
+    jac = np.asarray(jacobian_function(model, smoothing)(x, u, pv), dtype=float)
+    return float(np.max(np.abs(np.linalg.eigvals(jac)))) if np.all(np.isfinite(jac)) else math.inf

@@ -52,8 +52,9 @@ class Trajectory:
     wall_time_s: float
     smoothing: Smoothing | None = None
     method: str = ""
-    """The integrator that produced the trajectory: one of ``dynamics.simulate.METHODS`` or ``"cvodes+Radau"`` when
-    :func:`simulate` re-integrated some segments with its ``fallback`` (``message`` says which)."""
+    """The integrator that produced the trajectory: one of ``dynamics.simulate.METHODS``, or ``"cvodes+Adams"``,
+    ``"cvodes+Radau"``, ``"cvodes+Adams+Radau"`` when :func:`simulate` re-integrated some segments with CVODES'
+    Adams method or its ``fallback`` (``message`` says which)."""
     stats: dict[str, int] = field(default_factory=dict, repr=False)
     _segments: list[Any] = field(default_factory=list, repr=False)
     """``(t0, t1, sol)`` per input segment, ``sol(t)`` the states at ``t0 <= t <= t1``."""

@@ -104,10 +104,31 @@ def test_a_failing_cvodes_integration_raises_simulation_failed() -> None:
         simulate(model, control=Burst(0.0, 1.0), t_final=0.4, method="cvodes", fallback=None)
 
 
-@pytest.mark.slow
-def test_the_fallback_reintegrates_the_failed_segment() -> None:
+def test_cvodes_adams_method_finishes_the_segment_bdf_fails_on() -> None:
+    """The retry before the scipy fallback (docs/decisions.md#cvodes-adams-retry): on [0, 0.4] s of full activation
+    BDF runs out of steps and CVODES' Adams method at a thousandth of the tolerances finishes; its deepest extension
+    is pure Radau's to 1e-9 rad (measured 5.8e-11 rad)."""
     model = get_model("complete")
     traj = simulate(model, control=Burst(0.0, 1.0), t_final=0.4)
-    assert traj.method == "cvodes+Radau" and "CV_TOO_MUCH_WORK" in traj.message
+    assert traj.method == "cvodes+Adams"
+    assert "[0, 0.4] s with cvodes' Adams method after complete: cvodes failed" in traj.message
+    assert "CV_TOO_MUCH_WORK" in traj.message
     ref = simulate(model, control=Burst(0.0, 1.0), t_final=0.4, method="Radau")
+    assert ref.method == "Radau"
     assert traj.extremum("phi", "min")[0] == pytest.approx(ref.extremum("phi", "min")[0], abs=1e-9)
+
+
+@pytest.mark.slow
+def test_the_fallback_reintegrates_the_segment_adams_fails_on_too() -> None:
+    """Held at full extension for 1 s, Adams runs out of steps too and Radau re-integrates the segment; its deepest
+    extension (at 0.277 s) is the Adams run's of the first 0.4 s to 1e-9 rad (measured 5.8e-11 rad)."""
+    model = get_model("complete")
+    traj = simulate(model, control=Burst(0.0, 1.0), t_final=1.0)
+    assert traj.method == "cvodes+Radau"
+    assert "[0, 1] s with Radau after complete: cvodes failed" in traj.message
+    assert "then complete: cvodes (Adams) failed on [0, 1] s" in traj.message
+    short = simulate(model, control=Burst(0.0, 1.0), t_final=0.4)
+    assert short.method == "cvodes+Adams"
+    (phi, t), (phi_short, _) = traj.extremum("phi", "min"), short.extremum("phi", "min")
+    assert t == pytest.approx(0.2766, abs=1e-4)
+    assert phi == pytest.approx(phi_short, abs=1e-9)
