@@ -202,6 +202,8 @@ class ExactSwitching:
     finals: dict[str, float] = field(default_factory=dict)
     peaks: dict[str, float] = field(default_factory=dict)
     bound_violations: dict[str, float] = field(default_factory=dict)
+    removed: tuple[str, ...] = ()
+    """The mesh's arcs this shot goes without, in words (:func:`shoot_reduced`): each ``n = 0 on [a, b] s``."""
 
     @property
     def switch_times(self) -> dict[str, tuple[float, ...]]:
@@ -224,6 +226,7 @@ class ExactSwitching:
             "peaks": self.peaks,
             "bound_violations": self.bound_violations,
             "mesh_t_final": self.mesh_t_final,
+            "removed_arcs": list(self.removed),
         }
 
     def control(self, model: Any) -> Inputs:
@@ -296,6 +299,7 @@ def shoot_switches(
     problem: OcpProblem | None = None,
     structure: tuple[BangBang, ...] | None = None,
     fallback: ExactSwitching | None = None,
+    reduce: bool = False,
 ) -> ExactSwitching | None:
     """The exact switching times of ``solution``'s bang-bang optimum for ``problem`` (default the solution's own;
     pass the problem before the hyperextension guard backed ``φ ≥ 0`` off: the shooting runs on the exact model and
@@ -308,7 +312,8 @@ def shoot_switches(
     switch and ``T`` moved earlier by the first switch, the arcs that end there dropped: the hanging rest is not
     quite an equilibrium of the exact model, so a wait there can break a path bound such as the max-force
     extension's ``φ̇ ≤ 0``). The first converged shot is returned, else the first with a trajectory, with the
-    simulations and seconds of all; its ``mesh_switches`` are the mesh's."""
+    simulations and seconds of all; its ``mesh_switches`` are the mesh's. With ``reduce``, the shot is then tried
+    without each of its interior arcs (:func:`shoot_reduced`)."""
     structure = structure if structure is not None else bang_bang_structure(solution)
     problem = problem or solution.problem
     if structure is None or not (any(b.switches for b in structure) or problem.free_time):
@@ -331,17 +336,99 @@ def shoot_switches(
         if shot.success:
             break
     if len(shots) == 1:
-        return shots[0]
-    converged = [i for i, shot in enumerate(shots) if shot.success]
-    simulated = [i for i, shot in enumerate(shots) if math.isfinite(shot.objective)]
-    k = (converged or simulated or [0])[0]
-    tried = "; ".join(f"from {starts[i][0]}: {shot.message}" for i, shot in enumerate(shots) if i != k)
-    return replace(
-        shots[k],
-        simulations=sum(shot.simulations for shot in shots),
-        seconds=sum(shot.seconds for shot in shots),
-        message=f"{shots[k].message} (from {starts[k][0]}; {tried})",
-    )
+        chosen = shots[0]
+    else:
+        converged = [i for i, shot in enumerate(shots) if shot.success]
+        simulated = [i for i, shot in enumerate(shots) if math.isfinite(shot.objective)]
+        k = (converged or simulated or [0])[0]
+        tried = "; ".join(f"from {starts[i][0]}: {shot.message}" for i, shot in enumerate(shots) if i != k)
+        chosen = replace(
+            shots[k],
+            simulations=sum(shot.simulations for shot in shots),
+            seconds=sum(shot.seconds for shot in shots),
+            message=f"{shots[k].message} (from {starts[k][0]}; {tried})",
+        )
+    return shoot_reduced(solution, problem, chosen) if reduce else chosen
+
+
+def without_arc(b: BangBang, k: int) -> BangBang:
+    """``b`` without its interior arc ``k`` (``0 < k < len(b.values) − 1``): the arcs either side, at the same bound,
+    join into one, and the two switches that bounded arc ``k`` go."""
+    if not 0 < k < len(b.values) - 1:
+        raise ValueError(f"arc {k} of {b.name} is not interior (arcs 1 to {len(b.values) - 2})")
+    return BangBang(b.name, b.values[:k] + b.values[k + 2 :], b.switches[: k - 1] + b.switches[k + 1 :])
+
+
+def _arc_words(b: BangBang, k: int, T: float) -> str:
+    """Arc ``k`` of ``b`` in words: ``n = 0 on [0.0213, 0.0907] s``."""
+    edges = (0.0, *b.switches, T)
+    return f"{b.name} = {b.values[k]:g} on [{edges[k]:.4g}, {edges[k + 1]:.4g}] s"
+
+
+def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching) -> ExactSwitching:
+    """``shot``, or a better converged shot of the same problem without one of its interior arcs (``shot`` converged
+    or stopped with a finite objective: SLSQP stops when two switches meet, "Inequality constraints incompatible").
+
+        The mesh's arcs are the smoothed model's: on the exact model one of them may not pay (the complete model's
+        max-force peak: the mesh's early ``n = 0`` arc of 70 ms, at which SLSQP stopped although the objective rises as
+        the arc shrinks to nothing). Each interior arc is dropped in turn, every later switch and a free final time
+        moved earlier by its length (the motion after it starts that much earlier), and the start is simulated once;
+        the most promising (highest objective there) is shot, and replaces ``shot`` if it converges to a better
+        objective, which is then reduced again the same way. Only one shot per reduction: the others cost up to 18 s
+        each on the complete model for nothing (docs/decisions.md#arc-reduction). The simulations and seconds are
+        those of everything tried."""
+    if not math.isfinite(shot.objective):
+        return shot
+    best, simulations, seconds = shot, shot.simulations, shot.seconds
+    while True:
+        started = time.perf_counter()
+        ranked = []
+        for b in best.inputs:
+            for k in range(1, len(b.values) - 1):
+                arcs, T, value = _reduced_start(problem, best, b, k)
+                simulations += 1
+                if math.isfinite(value):
+                    ranked.append((value, b, k, arcs, T))
+        seconds += time.perf_counter() - started
+        if not ranked:
+            break
+        sense = -1.0 if problem.objective.maximize else 1.0
+        _, b, k, arcs, T = min(ranked, key=lambda r: sense * r[0])
+        trial = _shoot(solution, problem, arcs, arcs, T)
+        simulations, seconds = simulations + trial.simulations, seconds + trial.seconds
+        if not (trial.success and problem.objective.better(trial.objective, best.objective)):
+            break
+        best = replace(trial, mesh_switches=shot.mesh_switches, removed=(*best.removed, _arc_words(b, k, best.t_final)))
+    if best is shot:
+        return replace(shot, simulations=simulations, seconds=seconds)
+    words = f"without the mesh's {', '.join(best.removed)}: objective {shot.objective:.7g} -> {best.objective:.7g}"
+    return replace(best, simulations=simulations, seconds=seconds, message=f"{best.message} ({words})")
+
+
+def _reduced_start(
+    problem: OcpProblem, shot: ExactSwitching, b: BangBang, k: int
+) -> tuple[tuple[BangBang, ...], float, float]:
+    """``shot``'s arcs without arc ``k`` of input ``b``, every later switch and a free final time moved earlier by
+    that arc's length, with that final time and the objective there on the exact model (``nan`` if it cannot be
+    simulated)."""
+    edges = (0.0, *b.switches, shot.t_final)
+    begin, length = edges[k], edges[k + 1] - edges[k]
+    shift = length if problem.free_time else 0.0
+
+    def moved(c: BangBang) -> BangBang:
+        c = without_arc(c, k) if c is b else c
+        return BangBang(c.name, c.values, tuple(t - shift if t > begin else t for t in c.switches))
+
+    arcs = tuple(moved(c) for c in shot.inputs)
+    T = shot.t_final - shift
+    switches = [np.array(c.switches) for c in arcs]
+    if not all(np.all(np.diff(np.concatenate([[0.0], s, [T]])) > 0.0) for s in switches):
+        return arcs, T, math.nan
+    try:
+        traj = _simulate_arcs(problem, arcs, switches, T)
+    except (SimulationFailed, ValueError):
+        return arcs, T, math.nan
+    return arcs, T, float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
 
 
 def _arcs_words(b: BangBang) -> str:

@@ -144,3 +144,23 @@ def test_an_unconverged_exact_shot_certifies_nothing(capsys, tmp_path):
     assert err.startswith("kneeocp: uncertified: ") and "the exact shooting did not converge" in err
     data = json.loads(js.read_text())
     assert data["certified"] is False and data["certified_by"] is None
+
+
+def test_an_answer_without_some_of_the_meshs_arcs_says_so_in_its_first_line_and_json(capsys, tmp_path):
+    # the complete model's max-force peak goes without the mesh's early n = 0 arc (ocp.switching.shoot_reduced): the
+    # answer's first line, the switching line and the JSON name the arc, beside the mesh's own switch times
+    from dataclasses import replace
+
+    from ocp.switching import shoot_switches
+
+    problem = min_time_extension("minimal")
+    solution = solve(problem, CollocationOptions(n_intervals=20, ipopt=IpoptSettings(print_level=0)))
+    shot = replace(shoot_switches(solution, problem), removed=("n = 0 on [0.01, 0.02] s",))
+    js = tmp_path / "s.json"
+    args = argparse.Namespace(quiet=False, save=None, json=str(js), plot=None)
+    assert finish(args, solution, refinement=_unmet(solution), switching=shot) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert "; exactly (bang-bang, shot on the exact model, without the mesh's n = 0 on [0.01, 0.02] s) at " in lines[0]
+    (switching,) = [ln for ln in lines if ln.strip().startswith("exact switching")]
+    assert "(mesh estimate " in switching and "; without the mesh's n = 0 on [0.01, 0.02] s; T = " in switching
+    assert json.loads(js.read_text())["switching"]["removed_arcs"] == ["n = 0 on [0.01, 0.02] s"]

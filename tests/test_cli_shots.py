@@ -23,11 +23,20 @@ def shots(monkeypatch):
     calls: list[dict[str, float]] = []
     outcomes: dict[str, bool] = {}
 
-    def fake(solution, problem, structure=None, fallback=None):
+    def fake(solution, problem, structure=None, fallback=None, reduce=False):
         target = problem.terminal.get("Ft")
         key = "posed" if target is None else "exact" if target == pytest.approx(0.995 * 6678.6) else "mesh"
-        calls.append({"which": key, "fallback": fallback is not None})
-        return replace(SHOT, success=outcomes[key], message=f"{key} shot", simulations=10 * len(calls), seconds=0.5)
+        calls.append({"which": key, "fallback": fallback is not None, "reduce": reduce, "structure": structure})
+        removed = outcomes.get("removed", ()) if key == "posed" else ()
+        return replace(
+            SHOT,
+            success=outcomes[key],
+            message=f"{key} shot",
+            simulations=10 * len(calls),
+            seconds=0.5,
+            removed=removed,
+            mesh_switches=((0.02, 0.09, 0.28, 0.43),) if removed else SHOT.mesh_switches,
+        )
 
     monkeypatch.setattr(cli_solve, "shoot_switches", fake)
     return calls, outcomes
@@ -44,7 +53,20 @@ def test_the_answer_is_the_timing_at_the_exact_maximum_when_it_converges(shots):
     outcomes.update(posed=True, exact=True, mesh=True)
     optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert [c["which"] for c in calls] == ["posed", "exact"] and calls[1]["fallback"]
-    assert optimum.success and answer.message == "exact shot"
+    assert calls[0]["reduce"] and not calls[1]["reduce"] and calls[1]["structure"] is None  # the mesh's arcs
+    assert optimum.success and answer.message == "exact shot" and answer.removed == ()
+
+
+def test_the_answer_goes_without_the_arcs_the_exact_maximum_went_without(shots):
+    # the complete model's peak: the exact maximum drops the mesh's early n = 0 arc, and the timing is shot on the
+    # maximum's arcs, labelled with the mesh's switch times and the arc it went without
+    calls, outcomes = shots
+    outcomes.update(posed=True, exact=True, mesh=True, removed=("n = 0 on [0.02129, 0.09066] s",))
+    optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    assert [c["which"] for c in calls] == ["posed", "exact"]
+    assert calls[1]["structure"] == optimum.inputs
+    assert answer.removed == optimum.removed == ("n = 0 on [0.02129, 0.09066] s",)
+    assert answer.mesh_switches == ((0.02, 0.09, 0.28, 0.43),)
 
 
 def test_the_mesh_timing_is_shot_when_the_exact_timing_does_not_converge(shots):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ocp import CollocationOptions, IpoptSettings, solve
-from ocp.switching import _one_input, bang_bang_structure, shoot_switches
+from ocp.switching import BangBang, _one_input, bang_bang_structure, shoot_switches, without_arc
 from problems.min_time import min_time_extension
 
 
@@ -221,6 +221,46 @@ def test_a_maximisation_scaled_by_its_own_objective_converges(minimal_peak):
     assert exact.simulations < 100
     assert exact.finals["Ft"] == pytest.approx(5482.0075, abs=1e-3)  # the three starts: 5482.00746-5482.00756 N
     assert exact.min_limit_state >= -1e-7
+
+
+def test_an_interior_arc_goes_with_its_two_switches():
+    b = BangBang("n", (1.0, 0.0, 1.0, 0.0, 1.0), (0.02, 0.09, 0.3, 0.45))
+    assert without_arc(b, 1) == BangBang("n", (1.0, 0.0, 1.0), (0.3, 0.45))
+    assert without_arc(b, 2) == BangBang("n", (1.0, 0.0, 1.0), (0.02, 0.45))
+    assert without_arc(b, 3) == BangBang("n", (1.0, 0.0, 1.0), (0.02, 0.09))
+    assert without_arc(BangBang("n", (1.0, 0.0, 1.0), (0.25, 0.4)), 1) == BangBang("n", (1.0,), ())
+    for k in (0, 4):
+        with pytest.raises(ValueError, match=f"arc {k} of n is not interior"):
+            without_arc(b, k)
+
+
+def _with_early_off(best, off: tuple[float, float]) -> tuple[BangBang, ...]:
+    """The minimal model's exact maximum (n 1 -> 0 -> 1 at 0.2331, 0.4743 s, t_f = 0.4778 s; docs/certified),
+    scaled into ``best``'s final time, with an extra ``n = 0`` arc on ``off``."""
+    r = (best.t_final - 0.003) / 0.4778
+    return (BangBang("n", (1.0, 0.0, 1.0, 0.0, 1.0), (*off, 0.2331 * r, 0.4743 * r)),)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("off", [(0.02, 0.05), (0.1, 0.12)])
+def test_an_arc_the_exact_model_does_better_without_is_removed(minimal_peak, off):
+    # an extra early n = 0 arc: SLSQP keeps it (shrunk to microseconds or milliseconds, or stopped where its two
+    # switches meet) below the exact maximum; shot without it, the exact maximum is the known one, 5482.0075 N (the
+    # minimal model's exact optimum, docs/certified.md), and the answer names the arc it went without
+    # (docs/decisions.md#arc-reduction)
+    best, untimed = minimal_peak
+    arcs = _with_early_off(best, off)
+    kept = shoot_switches(best, untimed, structure=arcs)
+    assert kept is not None and len(kept.inputs[0].values) == 5
+    reduced = shoot_switches(best, untimed, structure=arcs, reduce=True)
+    assert reduced is not None and reduced.success, reduced.message
+    assert reduced.inputs[0].values == (1.0, 0.0, 1.0)
+    assert reduced.finals["Ft"] == pytest.approx(5482.0075, abs=1e-3)
+    assert reduced.objective > kept.objective
+    assert len(reduced.removed) == 1 and reduced.removed[0].startswith("n = 0 on [")
+    assert f"without the mesh's {reduced.removed[0]}" in reduced.message
+    assert reduced.simulations > kept.simulations  # every shot and start counted
+    assert reduced.mesh_switches == kept.mesh_switches
 
 
 @pytest.mark.slow

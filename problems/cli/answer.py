@@ -117,9 +117,11 @@ def _exact(summary: dict[str, Any], force: bool = False) -> str:
     times = _times(exact)
     ft = exact["finals"].get("Ft") if force else None
     at = f", Ft(T) = {ft:.1f} N" if ft is not None and math.isfinite(ft) else ""
+    removed = exact.get("removed_arcs") or []
+    how = "shot on the exact model" + (f", without the mesh's {', '.join(removed)}" if removed else "")
     if not times:  # constant inputs: only T was shot
-        return f"; exactly (shot on the exact model) T = {exact['t_final']:.4f} s{at}"
-    return f"; exactly (bang-bang, shot on the exact model) at {times} s, T = {exact['t_final']:.4f} s{at}"
+        return f"; exactly ({how}) T = {exact['t_final']:.4f} s{at}"
+    return f"; exactly (bang-bang, {how}) at {times} s, T = {exact['t_final']:.4f} s{at}"
 
 
 def _exact_maximum(summary: dict[str, Any]) -> str:
@@ -299,6 +301,8 @@ def switching_lines(switching: ExactSwitching | None) -> list[str]:
         at = ", ".join(f"{t:.6f}" for t in bang.switches)
         was = ", ".join(f"{t:.6f}" for t in mesh)
         parts.append(f"{bang.name} {arcs} at {at} s (mesh estimate {was} s)")
+    if switching.removed:
+        parts.append(f"without the mesh's {', '.join(switching.removed)}")
     miss = ", ".join(f"{n} {v:.1e}" for n, v in switching.terminal_miss.items())
     status = "" if switching.success else f"; NOT converged: {switching.message}"
     parts = parts or ["no switch (" + ", ".join(f"{b.name} = {b.values[0]:g}" for b in switching.inputs) + ")"]
@@ -322,9 +326,12 @@ def exact_optimum_lines(optimum: ExactSwitching | None, posed: str, units: dict[
         if b.switches
     )
     status = "" if optimum.success else f"; NOT converged: {optimum.message}"
+    removed = (
+        f" (without the mesh's {', '.join(optimum.removed)}: the exact model does better)" if optimum.removed else ""
+    )
     return [
         f"exact optimum of the problem as posed ({posed}; shooting on the exact model): {finals} at "
-        f"t_f = {optimum.t_final:.6f} s, {arcs}{status}",
+        f"t_f = {optimum.t_final:.6f} s, {arcs}{removed}{status}",
         "  note: the answer above is timed; this is the optimum itself, which does not depend on the mesh or the start",
     ]
 

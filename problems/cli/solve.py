@@ -201,12 +201,14 @@ def _shots(
     timing), and the answer's own, of the settled problem re-posed from that optimum (the timing at 0.995 of the
     exact maximum, from the mesh's switching, else from the exact optimum's). When that does not converge, the
     settled problem itself is shot, as the mesh posed it (the timing at 0.995 of the mesh's maximum: on the minimal
-    model with a free antagonist its earlier local solution reaches the mesh's target, not the exact one's)."""
-    optimum = None if settled is posed else shoot_switches(solution, posed)
+    model with a free antagonist its earlier local solution reaches the mesh's target, not the exact one's). The
+    optimum is shot without each of its interior arcs too (``reduce``), and the answer on the optimum's arcs."""
+    optimum = None if settled is posed else shoot_switches(solution, posed, reduce=True)
     exact = entry.exact_settle(posed, optimum) if optimum is not None and entry.exact_settle is not None else None
     if exact is None:
         return optimum, shoot_switches(solution, settled)
-    answer = shoot_switches(solution, exact, fallback=optimum)
+    arcs = optimum.inputs if optimum.removed else None  # the mesh's own, unless the optimum went without some
+    answer = _without_removed(shoot_switches(solution, exact, arcs, fallback=optimum), optimum)
     if answer is None or answer.success:
         return optimum, answer
     mesh = shoot_switches(solution, settled)
@@ -220,6 +222,14 @@ def _shots(
     return optimum, replace(
         kept, simulations=answer.simulations + mesh.simulations, seconds=answer.seconds + mesh.seconds, message=words
     )
+
+
+def _without_removed(answer: ExactSwitching | None, optimum: ExactSwitching) -> ExactSwitching | None:
+    """The answer shot on the optimum's arcs, labelled with the mesh's switch times and the arcs the optimum went
+    without (the shooting took the optimum's as the mesh's)."""
+    if answer is None or not optimum.removed:
+        return answer
+    return replace(answer, mesh_switches=optimum.mesh_switches, removed=optimum.removed)
 
 
 def _build(args: argparse.Namespace, name: str, variant: str, t_final: float | None) -> OcpProblem:
