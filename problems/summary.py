@@ -152,12 +152,14 @@ def solution_row(
     """:func:`study_row` of ``solution`` replayed on the exact model (or of the failure ``error``). Given the
     ``problem`` solved (before any back-off of the guard), a bang-bang optimum's switch times are also shot on
     the exact model (:mod:`ocp.switching`): ``exact_final_time``, the same whatever mesh or start found the
-    optimum (docs/decisions.md#refinement)."""
+    optimum (docs/decisions.md#refinement). A problem without terminal conditions (the max-force maximum) is also
+    shot without each interior arc of the mesh's switching, as ``solve`` shoots it (docs/decisions.md#arc-reduction).
+    """
     if solution is None:
         return study_row(model, None, error, seconds)
     summary = solution_summary(solution, replay(solution))
     if problem is not None:
-        exact = shoot_switches(solution, problem)
+        exact = shoot_switches(solution, problem, reduce=not problem.terminal)
         if exact is not None:
             summary["switching"] = exact.describe()
     return study_row(model, summary, None, seconds)
