@@ -147,13 +147,15 @@ def guess_controls(variant: str) -> list[Control | GuessSpec]:
     One guess is not enough here: the burst's peak (at its very start) is a local optimum of ``peak``, and the
     better optima use the leg's fall to stretch the active muscle (``Fv`` up to 2), which no single burst shows.
     The third start is a :class:`PullGuess`: the same rise-fall-rise on one input, the hamstrings pulling with a
-    free antagonist.
+    free antagonist. The extension has the burst alone: a guess's ``t_f`` is where its ``Ft`` peaks, the burst's
+    first peak at 18.5 ms, before any burst of 0.05 s or longer ends, so the bursts of 0.05 and 0.12 s it also
+    had were the same start (bit for bit, and within 1e-6 of the state scales; docs/decisions.md#extension-start).
     """
     burst = Burst(0.0, 0.2)
     if variant == "peak":
         return [burst, _rise_fall_rise(0.1, 0.4), PullGuess(0.15, 0.4), _rise_fall_rise(0.05, 0.3)]
     if variant == "extension":
-        return [burst, Burst(0.0, 0.05), Burst(0.0, 0.12)]
+        return [burst]
     return [burst, Burst(0.0, 0.15), Burst(0.0, 0.25)]
 
 

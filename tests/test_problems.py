@@ -111,6 +111,20 @@ def test_max_force_extension_at_least_the_burst(model):
     assert sol.min_phi > -1e-4
 
 
+@pytest.mark.parametrize(("model", "t_peak"), [("complete", 0.0185), ("minimal", 0.0035)])
+def test_the_extension_has_one_start_because_longer_bursts_are_the_same_guess(model, t_peak):
+    # a guess's t_f is where its Ft peaks: the burst's first peak (18.5 ms complete, 3.5 ms minimal), before a burst
+    # of 0.05 s ends, so bursts of 0.05 and 0.2 s are the same start, bit for bit (docs/decisions.md#extension-start)
+    from ocp.guess import SimulatedGuess
+
+    problem = max_tendon_force(model, variant="extension")
+    assert [repr(g) for g in guess_controls("extension")] == [repr(Burst(0.0, 0.2))]
+    long, short = (SimulatedGuess(Burst(0.0, d)).run(problem) for d in (0.2, 0.05))
+    assert long.T == short.T == pytest.approx(t_peak, abs=1e-4)
+    t = np.linspace(0.0, long.T, 200)
+    assert np.array_equal(long.trajectory.state_at(t), short.trajectory.state_at(t))
+
+
 @pytest.mark.slow
 def test_max_force_peak_uses_an_eccentric_contraction():
     # minimal model: the best optimum lets the leg fall back and activates while the muscle lengthens
