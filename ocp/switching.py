@@ -369,14 +369,14 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
     """``shot``, or a better converged shot of the same problem without one of its interior arcs (``shot`` converged
     or stopped with a finite objective: SLSQP stops when two switches meet, "Inequality constraints incompatible").
 
-        The mesh's arcs are the smoothed model's: on the exact model one of them may not pay (the complete model's
-        max-force peak: the mesh's early ``n = 0`` arc of 70 ms, at which SLSQP stopped although the objective rises as
-        the arc shrinks to nothing). Each interior arc is dropped in turn, every later switch and a free final time
-        moved earlier by its length (the motion after it starts that much earlier), and the start is simulated once;
-        the most promising (highest objective there) is shot, and replaces ``shot`` if it converges to a better
-        objective, which is then reduced again the same way. Only one shot per reduction: the others cost up to 18 s
-        each on the complete model for nothing (docs/decisions.md#arc-reduction). The simulations and seconds are
-        those of everything tried."""
+    The mesh's arcs are the smoothed model's: on the exact model one of them may not pay (the complete model's
+    max-force peak: the mesh's early ``n = 0`` arc of 70 ms, at which SLSQP stopped although the objective rises as
+    the arc shrinks to nothing). Each interior arc is dropped in turn, every later switch and a free final time
+    moved earlier by its length (the motion after it starts that much earlier), and the start is simulated once;
+    the most promising (best objective there; path bounds and terminal conditions are left to the shot) is shot,
+    and replaces ``shot`` if it converges to a better objective, which is then reduced again the same way. Only one
+    shot per reduction: the others cost up to 18 s each on the complete model for nothing
+    (docs/decisions.md#arc-reduction). The simulations and seconds are those of everything tried."""
     if not math.isfinite(shot.objective):
         return shot
     best, simulations, seconds = shot, shot.simulations, shot.seconds
@@ -385,8 +385,8 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
         ranked = []
         for b in best.inputs:
             for k in range(1, len(b.values) - 1):
-                arcs, T, value = _reduced_start(problem, best, b, k)
-                simulations += 1
+                arcs, T, value, simulated = _reduced_start(problem, best, b, k)
+                simulations += int(simulated)
                 if math.isfinite(value):
                     ranked.append((value, b, k, arcs, T))
         seconds += time.perf_counter() - started
@@ -407,10 +407,10 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
 
 def _reduced_start(
     problem: OcpProblem, shot: ExactSwitching, b: BangBang, k: int
-) -> tuple[tuple[BangBang, ...], float, float]:
+) -> tuple[tuple[BangBang, ...], float, float, bool]:
     """``shot``'s arcs without arc ``k`` of input ``b``, every later switch and a free final time moved earlier by
-    that arc's length, with that final time and the objective there on the exact model (``nan`` if it cannot be
-    simulated)."""
+    that arc's length, with that final time, the objective there on the exact model (``nan`` if it cannot be
+    simulated) and whether it was simulated (not when the moved switches leave ``(0, T)`` or their order)."""
     edges = (0.0, *b.switches, shot.t_final)
     begin, length = edges[k], edges[k + 1] - edges[k]
     shift = length if problem.free_time else 0.0
@@ -423,12 +423,12 @@ def _reduced_start(
     T = shot.t_final - shift
     switches = [np.array(c.switches) for c in arcs]
     if not all(np.all(np.diff(np.concatenate([[0.0], s, [T]])) > 0.0) for s in switches):
-        return arcs, T, math.nan
+        return arcs, T, math.nan, False
     try:
         traj = _simulate_arcs(problem, arcs, switches, T)
     except (SimulationFailed, ValueError):
-        return arcs, T, math.nan
-    return arcs, T, float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
+        return arcs, T, math.nan, True
+    return arcs, T, float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))), True
 
 
 def _arcs_words(b: BangBang) -> str:
