@@ -168,7 +168,8 @@ def test_item9_the_cvodes_output_grid_is_bounded():
 def test_item10_a_simulation_that_would_run_without_end_spends_its_budget(capsys):
     # issue 17 item 10: Mm = 1e-9, Bm = 0 ran for 400 s; cvodes fails at once, its Radau fallback crawls
     p = KneeParameters().replace(Mm=1e-9, Bm=0.0)
-    with pytest.raises(SimulationFailed, match="max_evaluations"):
+    # the Adams retry is not tried: the model is stiff there (docs/decisions.md#cvodes-adams-retry)
+    with pytest.raises(SimulationFailed, match=r"max_evaluations.*too stiff for Adams: spectral radius \S+ 1/s >"):
         simulate(get_model("complete"), p, Burst(0.0, 0.2), 3.0, max_evaluations=5_000)
     code, _, err = _cli(
         capsys, "simulate", "--model", "complete", "--set", "Mm=1e-9", "--set", "Bm=0", "--max-evaluations", "5000"
