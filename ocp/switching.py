@@ -306,14 +306,14 @@ def shoot_switches(
     needs no back-off), or ``None`` when it is not bang-bang or has nothing to move (no switch and a fixed final time;
     with a free final time and constant inputs, ``T`` alone is shot).
 
-    The shooting starts from the mesh's switch times and final time. When that does not converge it starts again,
-    in turn: from a ``fallback``'s (an exact shot of the same arcs: the exact maximum a timing problem is re-posed
-    from), then, when every input starts off and a free final time allows it, without the initial wait (every
-    switch and ``T`` moved earlier by the first switch, the arcs that end there dropped: the hanging rest is not
-    quite an equilibrium of the exact model, so a wait there can break a path bound such as the max-force
-    extension's ``φ̇ ≤ 0``). The first converged shot is returned, else the first with a trajectory, with the
-    simulations and seconds of all; its ``mesh_switches`` are the mesh's. With ``reduce``, the shot is then tried
-    without each of its interior arcs (:func:`shoot_reduced`)."""
+    The shooting starts from the mesh's switch times and final time (from a ``fallback``'s when ``structure`` is its
+    arcs and switch times). When that does not converge it starts again, in turn: from a ``fallback``'s (an exact
+    shot of the same arcs: the exact maximum a timing problem is re-posed from), then, when every input starts off
+    and a free final time allows it, without the initial wait (every switch and ``T`` moved earlier by the first
+    switch, the arcs that end there dropped: the hanging rest is not quite an equilibrium of the exact model, so a
+    wait there can break a path bound such as the max-force extension's ``φ̇ ≤ 0``). The first converged shot is
+    returned, else the first with a trajectory, with the simulations and seconds of all; its ``mesh_switches`` are
+    the mesh's. With ``reduce``, the shot is then tried without each of its interior arcs (:func:`shoot_reduced`)."""
     structure = structure if structure is not None else bang_bang_structure(solution)
     problem = problem or solution.problem
     if structure is None or not (any(b.switches for b in structure) or problem.free_time):
@@ -322,7 +322,11 @@ def shoot_switches(
         raise ValueError("fallback: an exact shot of other arcs than the solution's bang-bang structure")
     # each start: its words, the arcs shot, the switch times and final time it starts from
     starts = [("the mesh's switching", structure, structure, solution.t_final)]
-    if fallback is not None:
+    if fallback is not None and structure == fallback.inputs:
+        # the arcs and switch times are the exact optimum's own (it went without some of the mesh's): the mesh's
+        # final time would be the only difference, and the farther start (docs/decisions.md#arc-reduction)
+        starts = [("the exact optimum's switching", structure, fallback.inputs, fallback.t_final)]
+    elif fallback is not None:
         starts.append(("the exact optimum's switching", structure, fallback.inputs, fallback.t_final))
     rest = _leading_off(structure, input_bounds(problem)[0])
     if problem.free_time and rest > 0.0:

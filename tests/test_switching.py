@@ -369,6 +369,33 @@ def test_an_unconverged_shot_starts_again_without_its_initial_wait(monkeypatch):
     )
 
 
+def test_a_shot_on_the_exact_optimums_own_arcs_starts_from_its_final_time(monkeypatch):
+    # the complete peak's timing after the exact maximum went without the mesh's early pause: the arcs and switch
+    # times are the maximum's, so the mesh's final time (0.451 s against the maximum's 0.4294 s) would be the only
+    # difference; that start spent its 250 simulations without converging (docs/decisions.md#arc-reduction)
+    from dataclasses import replace
+
+    import ocp.switching as switching
+
+    problem, solution, shot = _coarse()
+    own = (switching.BangBang("n", (1.0, 0.0, 1.0), (0.02, 0.05)),)
+    optimum = replace(shot, inputs=own, t_final=0.07)
+    starts = []
+
+    def fake(solution, problem, structure, first, t_start):
+        starts.append(([b.switches for b in first], t_start))
+        return replace(shot, success=True, message="converged", simulations=10, seconds=0.5)
+
+    monkeypatch.setattr(switching, "_shoot", fake)
+    result = switching.shoot_switches(solution, problem, structure=own, fallback=optimum)
+    assert starts == [([(0.02, 0.05)], 0.07)]
+    assert result.message == "converged"
+    mesh = switching.bang_bang_structure(solution)
+    moved = tuple(replace(b, switches=tuple(t + 1e-3 for t in b.switches)) for b in mesh)  # the optimum's own times
+    switching.shoot_switches(solution, problem, fallback=replace(optimum, inputs=moved))
+    assert starts[1][1] == solution.t_final  # the mesh's own arcs: its final time first, as before
+
+
 def _coarse():
     problem = min_time_extension("minimal")
     solution = solve(problem, CollocationOptions(n_intervals=20, ipopt=IpoptSettings(print_level=0)))
