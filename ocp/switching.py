@@ -426,13 +426,13 @@ def _reduced_start(
     arcs = tuple(moved(c) for c in shot.inputs)
     T = shot.t_final - shift
     switches = [np.array(c.switches) for c in arcs]
-    if not all(np.all(np.diff(np.concatenate([[0.0], s, [T]])) > 0.0) for s in switches):
+    if not _in_order(switches, T):
         return arcs, T, math.nan, False
     try:
         traj = _simulate_arcs(problem, arcs, switches, T)
     except (SimulationFailed, ValueError):
         return arcs, T, math.nan, True
-    return arcs, T, float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))), True
+    return arcs, T, exact_objective(problem, traj, T), True
 
 
 def _arcs_words(b: BangBang) -> str:
@@ -449,6 +449,16 @@ def arcs_control(model: Any, arcs: tuple[BangBang, ...], switches: list[np.ndarr
         for b, s in zip(arcs, switches, strict=True)
     }
     return Inputs(model.input_names, controls)
+
+
+def exact_objective(problem: OcpProblem, traj: Trajectory, T: float) -> float:
+    """``problem``'s objective on an exact-model trajectory ending at ``T`` [s] (its samples, trapezoidal weights)."""
+    return float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
+
+
+def _in_order(switches: list[np.ndarray], T: float) -> bool:
+    """Whether each input's switch times are strictly increasing inside ``(0, T)``: a control that exists."""
+    return all(np.all(np.diff(np.concatenate([[0.0], s, [T]])) > 0.0) for s in switches)
 
 
 def simulate_exact(problem: OcpProblem, control: Inputs, T: float) -> Trajectory:
@@ -526,8 +536,7 @@ def _shoot(
                 cache.popitem(last=False)
             z = zs * scale
             parts, T = unpack(z)
-            breakpoints = [np.concatenate([[0.0], s, [T]]) for s in parts]
-            if not all(np.all(np.diff(t) > 0.0) for t in breakpoints) or not lowest_T <= T <= highest_T:
+            if not _in_order(parts, T) or not lowest_T <= T <= highest_T:
                 # switches out of order or outside (0, T), or T outside the problem's range: no such control (SLSQP's
                 # order constraints keep it away; a step of a maximisation once asked for T = 3267 s, a trajectory of
                 # 4 million points that filled the memory)
@@ -552,7 +561,7 @@ def _shoot(
         traj, T = run(zs)
         if traj is None:
             return 1e6
-        value = sign * float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))) / value_scale
+        value = sign * exact_objective(problem, traj, T) / value_scale
         if value < best["cost"] and feasible(zs):
             best.update(z=np.array(zs, dtype=float), cost=value)
         return value
@@ -638,7 +647,7 @@ def _shoot(
         violations = {n: math.nan for n, _, _ in bounded}
     else:
         miss = {n: float(traj.value_at(n, T) - v) for n, v in problem.terminal.items()}
-        value = float(objective.value(_TrajectoryQuantities(traj, T, problem.time_guess())))
+        value = exact_objective(problem, traj, T)
         min_limit = traj.extremum(limit, "min")[0] if limit is not None else math.nan
         finals = {n: float(traj.value_at(n, T)) for n in dict.fromkeys((*objective.quantities(), *problem.terminal))}
         peaks = {n: float(traj.extremum(n, "max")[0]) for n in objective.quantities()}
@@ -692,7 +701,7 @@ def _value_scale(problem: OcpProblem, solution: Solution, start: tuple[Trajector
     below the simulations' noise, and SLSQP never converged (docs/decisions.md#shooting-scale)."""
     traj, T = start
     if traj is not None:
-        value = abs(float(problem.objective.value(_TrajectoryQuantities(traj, T, problem.time_guess()))))
+        value = abs(exact_objective(problem, traj, T))
         if value > 0.0:
             return value
     return abs(solution.objective) or 1.0
