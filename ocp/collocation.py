@@ -18,7 +18,8 @@ typical magnitude (``Model.scale``) and the defects by the same scales; they are
 (``u_k``, ``T_k``, then the states of the interval's points) so that the KKT matrix is banded.
 
 Every state, at every point of every interval, carries the model's ``state_bounds`` (the knee's ``φ ≥ 0``,
-``0 ≤ a ≤ 1``, the fibre-length range) and the problem's bounds; the model's ``node_bounds`` (the reduced model's
+``0 ≤ a ≤ 1``, the fibre-length range) and the problem's bounds (one the initial state lies on held with
+:data:`~ocp.problem.BOUND_SLACK`: ``OcpProblem.held_bounds``); the model's ``node_bounds`` (the reduced model's
 ``Ft ≥ 0``) hold at the mesh nodes only: between them the collocation polynomial may dip below 0 by its
 transcription error, where the model stays defined (compression stiffness ``kc``), while bounding the interior
 points too produced a spurious optimum (see docs/decisions.md#node-sign-bounds).
@@ -168,11 +169,11 @@ def _variable_layout(model: Model, m: int, N: int, free: bool) -> _Layout:
 
 def _state_bounds(problem: OcpProblem, node: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper state bounds at a mesh node (``node``) or at an interior collocation point: the model's
-    state bounds, its node bounds at nodes, and the problem's bounds (module docstring)."""
+    state bounds, its node bounds at nodes, and the problem's bounds as held (module docstring)."""
     model, p = problem.model, problem.params
     lo = np.full(model.n_states, -np.inf)
     hi = np.full(model.n_states, np.inf)
-    sources = [model.state_bounds(p), model.node_bounds(p) if node else {}, problem.bounds]
+    sources = [model.state_bounds(p), model.node_bounds(p) if node else {}, problem.held_bounds()]
     for bounds in sources:
         for name, (blo, bhi) in bounds.items():
             if name in model.state_names:

@@ -18,6 +18,15 @@ from dynamics import Model, Smoothing
 
 from .objectives import Objective, objective_from_json
 
+BOUND_SLACK = 1e-6
+"""How far, in the quantity's scale, the motion may pass a path bound it starts on (the max-force extension's
+``φ̇ ≤ 0`` at the hanging rest), on the optimiser's mesh and on the exact shooting's path alike (the shooting holds
+every path bound with it, so that a bound the motion starts on is not an active constraint of zero gradient for
+SLSQP). The exact models
+drift from rest before a force builds (the complete model under full excitation from ``t = 0``: ``φ̇`` up to
+1.03e-6 rad/s, 1.03e-7 of its scale): held at 0, IPOPT found that mesh problem infeasible
+(docs/decisions.md#start-on-bound)."""
+
 
 @dataclass(frozen=True)
 class FreeTime:
@@ -100,6 +109,30 @@ class OcpProblem:
         if self.x0 is None:
             return self.model.rest_state(self.params)
         return np.asarray(self.x0, dtype=float)
+
+    def bounds_at_start(self) -> dict[str, tuple[bool, bool]]:
+        """The path bounds on states that the initial state lies on (within :data:`BOUND_SLACK` of the state's
+        scale): for each such state, whether its lower and whether its upper bound is one."""
+        model, x0 = self.model, self.initial_state()
+        out = {}
+        for name, (lo, hi) in self.bounds.items():
+            if name not in model.state_names:
+                continue
+            v, near = x0[model.index(name)], BOUND_SLACK * model.scale(name)
+            on = (lo is not None and abs(v - lo) <= near, hi is not None and abs(v - hi) <= near)
+            if any(on):
+                out[name] = on
+        return out
+
+    def held_bounds(self, share: float = BOUND_SLACK) -> dict[str, tuple[float | None, float | None]]:
+        """The path bounds as the optimiser holds them: each bound the initial state lies on moved out by
+        ``share`` of its state's scale (:data:`BOUND_SLACK` by default), the others as given."""
+        out = dict(self.bounds)
+        for name, (on_lo, on_hi) in self.bounds_at_start().items():
+            lo, hi = self.bounds[name]
+            slack = share * self.model.scale(name)
+            out[name] = (lo - slack if on_lo else lo, hi + slack if on_hi else hi)
+        return out
 
     @property
     def free_time(self) -> bool:

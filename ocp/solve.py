@@ -37,6 +37,7 @@ STAGE_ROLES = {
     "fine": "fine mesh, warm-started from the coarse one",
     "direct": "fine mesh solved directly from the guess",
     "guard": "guard re-solve with phi >= 0 backed off",
+    "tighten": "re-solve with the bounds the motion starts on tightened",
     "refine": "refinement re-solve, warm-started from the previous mesh",
 }
 """Each :class:`~ocp.solution.Stage` role in words (the labels of IPOPT's logs and of the CLI's stage lines)."""
@@ -135,10 +136,11 @@ def solve(problem: OcpProblem, options: CollocationOptions | None = None, guess:
     simulation). Raises :class:`SolveFailed` with IPOPT's status and a hint when IPOPT does not return an optimal
     point; the last iterate is attached as ``error.iterate``.
 
-    Fine meshes are solved by continuation (:func:`solve_by_continuation`). Unless ``options.guard_hyperextension``
-    is off, the control is then replayed on the exact model and, if that replay goes past full extension,
-    re-solved with ``φ ≥ 0`` backed off (:mod:`ocp.backoff`). The reported iterations and IPOPT seconds are those
-    of every stage run, failed ones included.
+    Fine meshes are solved by continuation (:func:`solve_by_continuation`); a problem whose motion starts on one of
+    its path bounds, first with that bound loosened (:func:`_solve_loosened_first`). Unless
+    ``options.guard_hyperextension`` is off, the control is then replayed on the exact model and, if that replay goes
+    past full extension, re-solved with ``φ ≥ 0`` backed off (:mod:`ocp.backoff`). The reported iterations and IPOPT
+    seconds are those of every stage run, failed ones included.
 
     IPOPT's log: by default (``IpoptSettings.print_level = 5``) every stage prints IPOPT's iteration log on
     ``sys.stdout``, each after a header line naming its stage (:func:`stage_header`); to solve silently, pass
@@ -146,12 +148,76 @@ def solve(problem: OcpProblem, options: CollocationOptions | None = None, guess:
     """
     options = options or CollocationOptions()
     try:
-        solution = solve_by_continuation(problem, options, as_guess(guess))
+        if problem.bounds_at_start():
+            solution = _solve_loosened_first(problem, options, as_guess(guess))
+        else:
+            solution = solve_by_continuation(problem, options, as_guess(guess))
     except UnreachableByBurst as exc:
         solution = _solve_past_the_burst_search(problem, options, exc)
     if options.guard_hyperextension:
         solution = guard_hyperextension(solution, warm_resolve)
     return solution
+
+
+START_LOOSEN = 1e-2
+"""How far, in its state's scale, a solve first loosens a path bound the motion starts on: IPOPT's ``bound_push``
+(1e-2 of the scaled variable) moves the starting point that far inside its bounds, at the first points off the
+dynamics, from where the solve wandered (docs/decisions.md#start-on-bound)."""
+
+LOOSE_MAX_ITER = 500
+"""Most IPOPT iterations of the loosened solve: from the default starts it took 15-138; from a guess that waits at
+rest on the bound it wandered, infeasible, for 3000 (docs/decisions.md#start-on-bound), and the problem is then
+solved as posed."""
+
+
+def _solve_loosened_first(problem: OcpProblem, options: CollocationOptions, guess: GuessSpec) -> Solution:
+    """``problem``, whose initial state lies on one of its path bounds (``OcpProblem.bounds_at_start``): solved
+    first with those bounds loosened by :data:`START_LOOSEN`, then on that mesh warm from its optimum (primal-dual)
+    with them held at :data:`~ocp.problem.BOUND_SLACK`. Should either fail (the first within
+    :data:`LOOSE_MAX_ITER` iterations), ``problem`` is solved as posed (the failed stages counted)."""
+    loose = replace(
+        problem,
+        bounds=problem.held_bounds(START_LOOSEN),
+        description=f"{problem.description} (the bounds the motion starts on loosened)".strip(),
+    )
+    spent: list[Stage] = []
+    try:
+        capped = replace(options, ipopt=replace(options.ipopt, max_iter=min(options.ipopt.max_iter, LOOSE_MAX_ITER)))
+        first = replace(solve_by_continuation(loose, capped, guess), options=options)
+        spent = list(first.stages)
+        tight = warm_resolve(problem, first, role="tighten")
+    except SolveFailed as exc:
+        what = "the tightened re-solve" if spent else "the solve with the bounds the motion starts on loosened"
+        stage = Stage(
+            "tighten" if spent else "solve",
+            options.n_intervals,
+            exc.status,
+            exc.iterations,
+            exc.wall_time_s,
+            None,
+            "",
+            what,
+        )
+        spent.append(stage)
+        posed = solve_by_continuation(problem, options, guess)
+        failed = sum(st.iterations for st in spent), sum(st.solve_seconds for st in spent)
+        return replace(
+            posed,
+            iterations=posed.iterations + failed[0],
+            wall_time_s=posed.wall_time_s + failed[1],
+            stages=tuple(replace(st, kept=False) for st in spent) + posed.stages,
+            notes=(*posed.notes, f"{what} failed ({exc.status}): solved as posed"),
+        )
+    return replace(
+        tight,
+        options=first.options,
+        iterations=first.iterations + tight.iterations,
+        wall_time_s=first.wall_time_s + tight.wall_time_s,
+        build_time_s=first.build_time_s + tight.build_time_s,
+        guess=first.guess,
+        stages=tuple(replace(st, kept=False) for st in first.stages) + tight.stages,
+        notes=(*first.notes, *tight.notes),
+    )
 
 
 def _solve_past_the_burst_search(problem: OcpProblem, options: CollocationOptions, exc: UnreachableByBurst) -> Solution:
@@ -225,9 +291,10 @@ rebuild them; a solution read from a file has none and gets :data:`WARM_IPOPT` (
 docs/decisions.md#guard-primal-dual)."""
 
 
-def warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
-    """``problem`` on ``previous``' mesh and input variables, warm-started from it (the guard's re-solve): primal-dual
-    with :data:`WARM_DUAL_IPOPT` when ``previous`` carries its multipliers, primal only with :data:`WARM_IPOPT`."""
+def warm_resolve(problem: OcpProblem, previous: Solution, role: str = "guard") -> Solution:
+    """``problem`` on ``previous``' mesh and input variables, warm-started from it (the guard's re-solve; a
+    ``tighten`` stage's): primal-dual with :data:`WARM_DUAL_IPOPT` when ``previous`` carries its multipliers, primal
+    only with :data:`WARM_IPOPT`."""
     warm = WARM_IPOPT if previous.multipliers is None else WARM_DUAL_IPOPT
     ipopt = previous.options.ipopt
     options = replace(
@@ -237,7 +304,7 @@ def warm_resolve(problem: OcpProblem, previous: Solution) -> Solution:
             ipopt, acceptable_iter=min(RESOLVE_ACCEPTABLE_ITER, ipopt.acceptable_iter), extra=warm + ipopt.extra
         ),
     )
-    return solve_on_mesh(problem, options, WarmStart(previous), previous.mesh, previous.multipliers, role="guard")
+    return solve_on_mesh(problem, options, WarmStart(previous), previous.mesh, previous.multipliers, role=role)
 
 
 SolveOnMesh = Callable[..., Solution]

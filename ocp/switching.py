@@ -28,7 +28,7 @@ from scipy.optimize import minimize, root
 from dynamics import Inputs, PiecewiseConstant, SimulationFailed, Trajectory, simulate
 
 from .collocation import input_bounds
-from .problem import FreeTime, OcpProblem
+from .problem import BOUND_SLACK, FreeTime, OcpProblem
 from .replay import terminal_tolerance
 from .solution import Solution
 
@@ -42,12 +42,10 @@ runs at a bound belong to a switch window."""
 HYPEREXTENSION = 1e-7
 """How far [rad] below 0 the exact model's limit state may go on the shooting's path (its integration noise)."""
 
-BOUND_SLACK = 1e-6
-"""How far, in the quantity's scale, the exact model may pass one of the problem's path bounds (the max-force
-extension's ``φ̇ ≤ 0``) on the shooting's path: SLSQP holds each bound with this slack, so that a bound the motion
-starts on (``φ̇ = 0`` at rest) is not an active constraint of zero gradient. The exact models drift from the
-hanging rest before a force builds (the complete model under full excitation from ``t = 0``: ``φ̇`` up to 1.03e-6
-rad/s, 1.03e-7 of its scale), so a slack of 1e-7 made its extension infeasible (docs/decisions.md#shot-certificate)."""
+ACTIVE_BOUND_ROUNDING = 1e-9
+"""A share of :data:`~ocp.problem.BOUND_SLACK` by which an active path bound may be passed and still hold: SLSQP
+ends on an active bound to its rounding (the minimal model's extension wait: ``φ̇`` 1.0000000000003e-5 rad/s against
+the slack's 1e-5)."""
 
 ROOT_TOLERANCE = 1e-9
 """Terminal residuals (in units of each state's scale) below which the root counts as found even when MINPACK
@@ -261,7 +259,7 @@ class ExactSwitching:
         if model.limit_state is not None and not self.min_limit_state >= -HYPEREXTENSION:
             out.append(f"the exact shot's {model.limit_state} goes to {self.min_limit_state:.3g}")
         for name, excess in self.bound_violations.items():
-            if not excess <= BOUND_SLACK * model.scale(name):
+            if not excess <= BOUND_SLACK * (1.0 + ACTIVE_BOUND_ROUNDING) * model.scale(name):
                 out.append(f"the exact shot's {name} passes its bound by {excess:.3g} {model.unit(name)}")
         return out
 
@@ -571,7 +569,7 @@ def _shoot(
         conditions (FEASIBLE_TERMINAL)."""
         margins = path(zs)
         lowest = float(margins[0]) * (model.scale(limit) if limit is not None else 1.0)
-        inside = bool(np.all(margins[1 : 1 + len(bounded)] >= 0.0))
+        inside = bool(np.all(margins[1 : 1 + len(bounded)] >= -BOUND_SLACK * ACTIVE_BOUND_ROUNDING))
         misses = terminal(zs) if problem.terminal else np.zeros(1)
         return lowest >= -HYPEREXTENSION and inside and float(np.max(np.abs(misses))) <= FEASIBLE_TERMINAL
 

@@ -404,22 +404,22 @@ def _coarse():
 
 @pytest.fixture(scope="module")
 def extension_optima():
-    """The max-force extension on 40 intervals from a burst that waits 0.05 s: the reduced model keeps n = 1
-    throughout, the minimal model waits 38 ms at rest (free on the smoothed model)."""
+    """The max-force extension on 40 intervals: the reduced model from the default burst keeps n = 1 throughout;
+    the minimal model from a burst that waits 0.05 s waits 38 ms at rest (free on the smoothed model)."""
     from dynamics import Burst
     from problems.max_force import max_tendon_force
 
     out = {}
-    for model in ("minimal", "reduced"):
+    for model, start in (("minimal", Burst(0.05, 0.3)), ("reduced", Burst(0.0, 0.2))):
         problem = max_tendon_force(model, variant="extension")
         options = CollocationOptions(n_intervals=40, ipopt=IpoptSettings(print_level=0))
-        out[model] = problem, solve(problem, options, Burst(0.05, 0.3))
+        out[model] = problem, solve(problem, options, start)
     return out
 
 
 def test_a_constant_input_with_a_free_final_time_shoots_its_final_time(extension_optima):
-    # the reduced model's extension optimum keeps n = 1 throughout: only T is shot; measured T 0.018220 s against the
-    # mesh's 0.018198 s, Ft(T) 1574.555 N against 1574.542 N, phi_dot <= 0 held to 1.2e-7 rad/s
+    # the reduced model's extension optimum keeps n = 1 throughout: only T is shot; measured T 0.018221 s against the
+    # mesh's 0.018216 s, Ft(T) 1574.574 N against 1574.547 N, phi_dot <= 0 held to 1.2e-7 rad/s
     problem, solution = extension_optima["reduced"]
     exact = shoot_switches(solution, problem)
     assert exact is not None and exact.success and exact.misses(problem.model) == []
