@@ -3,15 +3,16 @@
 A piecewise-constant transcription can only switch an input at a mesh node; between nodes the optimiser puts an
 intermediate value on the one interval that holds the switch (``n ≈ 0.67`` for one ms at ``n = 1`` and half a ms at
 0), the mesh's approximation of a switch. :func:`bang_bang_structure` recognises such an optimum — every input at
-one of its bounds except in short switch windows between arcs at different bounds, and in short windows of noise
+one of its bounds except in short switch windows between arcs at different bounds, in short windows of noise
 near an arc's bound (:data:`NOISE_SHARE`: the optimum a warm start reaches may keep an interval at 0.94 inside its
-full arc, or a blip over its last intervals), which join the arc — and estimates each switch time so that the window
-keeps its ``∫u dt``. :func:`shoot_switches` then takes the switch times (and a free final time) as the only
-unknowns, integrates the exact, unsmoothed model under the ideal bang-bang inputs, and solves the small problem
-left: with as many unknowns as terminal conditions (one switch and a free final time, the minimum-time case) the
-terminal conditions are a root to find (MINPACK's hybrid method), otherwise the objective is optimised with the
-terminal conditions as equalities, ``φ ≥ 0`` and the problem's path bounds on the replayed path (SLSQP). The result
-(:class:`ExactSwitching`) gives the switch times, the final time, the objective and the exact model's terminal miss.
+full arc, or a blip over its last intervals), which join the arc, and in short pulses between arcs at one bound,
+read as a short arc at the other — and estimates each switch time so that the window keeps its ``∫u dt``.
+:func:`shoot_switches` then takes the switch times (and a free final time) as the only unknowns, integrates the
+exact, unsmoothed model under the ideal bang-bang inputs, and solves the small problem left: with as many unknowns
+as terminal conditions (one switch and a free final time, the minimum-time case) the terminal conditions are a root
+to find (MINPACK's hybrid method), otherwise the objective is optimised with the terminal conditions as equalities,
+``φ ≥ 0`` and the problem's path bounds on the replayed path (SLSQP). The result (:class:`ExactSwitching`) gives the
+switch times, the final time, the objective and the exact model's terminal miss.
 """
 
 from __future__ import annotations
@@ -78,8 +79,10 @@ NOISE_SHARE = 0.25
 after the last arc, whose mean distance from that bound is below this share of the input's range is the mesh's
 noise, not a switch: it joins the arc(s). Measured on the complete model's min-time optima that a sweep or a resumed
 sweep reaches (docs/certified.md): single intervals at ``n`` = 0.943, 0.992, 0.932 inside the full arc and
-re-excitation blips of 0.058–0.281 over the last two intervals, mean distances 0.008–0.19; a dip to 0.5 between
-two full arcs stays a dip (not bang-bang)."""
+re-excitation blips of 0.058–0.281 over the last two intervals, mean distances 0.008–0.19. A short window between
+two arcs at one bound that is farther from it is a short pulse: an arc at the other bound keeping its ``∫u dt``
+(the complete model's untimed max-force optimum: 0.238, 0.969 over two 6.8 ms intervals between off arcs), which
+the shooting may then go without (docs/decisions.md#short-pulse)."""
 
 
 @dataclass(frozen=True)
@@ -94,7 +97,7 @@ class BangBang:
 
 def bang_bang_structure(solution: Solution) -> tuple[BangBang, ...] | None:
     """Each input's bang-bang structure, or ``None`` if some input is not bang-bang (see the module docstring):
-    an intermediate value outside a short window between arcs at different bounds."""
+    an intermediate value outside a short window between two arcs (or near the first or last arc's bound)."""
     structure = []
     lows, highs = input_bounds(solution.problem)
     for i, name in enumerate(solution.model.input_names):
@@ -129,18 +132,33 @@ def _one_input(
         return None
     values, switches = [lo if arcs[0][2] == 0 else hi], []
     for (_, end, a), (start, _, b) in zip(arcs[:-1], arcs[1:], strict=True):
-        if a == b:
-            return None
         t0, t1 = nodes[end + 1], nodes[start]
         if t1 - t0 > WINDOW_SHARE * solution.t_final and start - end - 1 > WINDOW_INTERVALS:
             return None
         va, vb = (lo, hi)[a], (lo, hi)[b]
         h = np.diff(nodes)[end + 1 : start]
+        if a == b:
+            # a short pulse toward the other bound between two arcs at one bound (not noise: _absorb_noise kept it)
+            switches.extend(_pulse(h, u[end + 1 : start], nodes[end + 1 : start], va, hi + lo - va))
+            values.extend([hi + lo - va, va])
+            continue
         # the switch that keeps the window's integral: va on [t0, ts), vb on [ts, t1)
         share = float(np.sum(h * (u[end + 1 : start] - vb)) / (va - vb)) if h.size else 0.0
         switches.append(t0 + min(max(share, 0.0), t1 - t0))
         values.append(vb)
     return tuple(float(v) for v in values), tuple(switches)
+
+
+def _pulse(h: np.ndarray, u: np.ndarray, starts: np.ndarray, base: float, other: float) -> tuple[float, float]:
+    """The switch times of a short arc at ``other`` that keeps a window's ``∫u dt`` (intervals of lengths ``h``
+    from ``starts``, the arcs on either side at ``base``): as long as the window's excess over ``base``, centred on
+    its centroid, inside the window."""
+    weight = h * (u - base) / (other - base)
+    length = float(np.sum(weight))
+    centre = float(np.sum(weight * (starts + 0.5 * h)) / length)
+    t0, t1 = float(starts[0]), float(starts[-1] + h[-1])
+    first = min(max(centre - 0.5 * length, t0), t1 - length)
+    return first, first + length
 
 
 def _absorb_noise(

@@ -66,14 +66,46 @@ def test_a_switch_window_of_three_intervals_is_a_switch_however_long():
     "u",
     [
         [1.0] * 50 + [0.5] * 4 + [0.0] * 50,  # a 4 ms window in 104 ms: more than 2 % of T and 3 intervals
-        [1.0] * 50 + [0.5] + [1.0] * 50,  # a dip between two arcs at the same bound, half-way to the other
-        [1.0] * 50 + [0.0] * 2 + [1.0] * 50,  # a short pulse off between two full arcs: not noise
+        [1.0] * 50 + [0.5] * 4 + [1.0] * 50,  # a dip of 4 ms between two arcs at one bound: as long, not a pulse
         [0.5] * 100,  # a plateau
         [0.5] + [1.0] * 99,  # an intermediate first interval
     ],
 )
 def test_intermediate_levels_are_not_bang_bang(u):
     assert _one_input(_mesh(u), np.array(u), 0.0, 1.0) is None
+
+
+@pytest.mark.parametrize(
+    ("u", "h", "values", "switches"),
+    [
+        # a short pulse off between two full arcs: an off arc of its 2 ms
+        ([1.0] * 50 + [0.0] * 2 + [1.0] * 50, 0.001, (1.0, 0.0, 1.0), (0.050, 0.052)),
+        # a dip half-way to the other bound for one interval: an off arc of half of it, centred
+        ([1.0] * 50 + [0.5] + [1.0] * 50, 0.001, (1.0, 0.0, 1.0), (0.05025, 0.05075)),
+        # the complete model's untimed max-force optimum (docs/decisions.md#short-pulse): 0.238 and 0.969 over two
+        # 6.76 ms intervals between off arcs: an on arc of (0.238 + 0.969) intervals, centred on the excess'
+        # centroid (0.238*23.5 + 0.969*24.5)/1.207 = 24.3028 intervals
+        (
+            [1.0] * 10 + [0.0] * 13 + [0.238, 0.969] + [0.0] * 11 + [1.0] * 10,
+            0.00676,
+            (1.0, 0.0, 1.0, 0.0, 1.0),
+            tuple(
+                0.00676 * k
+                for k in (
+                    10,
+                    (0.238 * 23.5 + 0.969 * 24.5) / 1.207 - 0.6035,
+                    (0.238 * 23.5 + 0.969 * 24.5) / 1.207 + 0.6035,
+                    36,
+                )
+            ),
+        ),
+    ],
+)
+def test_a_short_pulse_between_arcs_at_one_bound_is_a_short_arc(u, h, values, switches):
+    # the pulse keeps the window's integral of u, as a switch window does
+    got_values, got = _one_input(_mesh(u, h=h), np.array(u), 0.0, 1.0)
+    assert got_values == values
+    assert got == pytest.approx(switches, abs=1e-12)
 
 
 @pytest.fixture(scope="module")
