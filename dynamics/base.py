@@ -214,10 +214,14 @@ class KneeModel(Model):
         return f"{self.base_name}+hamstrings" if self.antagonist else self.base_name
 
     @property
+    def title(self) -> str:
+        """The model in words: ``simplified complete``, ``complete with hamstrings``."""
+        return f"{self.base_title} with hamstrings" if self.antagonist else self.base_title
+
+    @property
     def label(self) -> str:  # type: ignore[override]
         """``complete (6 states)``, ``complete with hamstrings (10 states)``."""
-        title = f"{self.base_title} with hamstrings" if self.antagonist else self.base_title
-        return f"{title} ({self.n_states} states)"
+        return f"{self.title} ({self.n_states} states)"
 
     @property
     def state_names(self) -> tuple[str, ...]:  # type: ignore[override]

@@ -392,6 +392,12 @@ def test_study_answers_name_the_best_and_worst_with_units():
         "2/3 models solved at N = 30."
     )
     assert compare_answer(rows, f, 30).startswith("The peak tendon force: largest on the reduced model (1575 N)")
+    # a model in words, not its key: "simplified complete", "complete with hamstrings"
+    named = [{**rows[0], "model": "simplified_complete"}, {**rows[1], "model": "complete+hamstrings"}]
+    assert compare_answer(named, t, 30) == (
+        "The extension time T: shortest on the complete with hamstrings model (0.2484 s), longest on the simplified "
+        "complete model (0.2714 s); 2/2 models solved at N = 30."
+    )
     grid = [{"Bm": 0.0, **rows[1]}, {"Bm": 257.1, **rows[0]}]
     assert sweep_answer(grid, t, ["Bm"], {"Bm": "N*s/m"}) == (
         "The extension time T ranges from 0.2484 s (at Bm = 0 N*s/m) to 0.2714 s (at Bm = 257.1 N*s/m) over the "

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from dynamics import get_model
 from ocp import Solution, Stage
 from ocp.refine import Refinement
 from ocp.solve import stage_label
@@ -364,11 +365,16 @@ def compare_answer(rows: list[dict[str, Any]], headline: Headline, nodes: int) -
     word = ("largest", "smallest") if headline.maximize else ("shortest", "longest")
     first = f"{headline.words[0].upper()}{headline.words[1:]}"
     if len(ranked) == 1:
-        return f"{first}: {_value(best[headline.column], headline.unit)} on the {best['model']} model ({tail})."
+        return f"{first}: {_value(best[headline.column], headline.unit)} on the {_title(best)} model ({tail})."
     return (
-        f"{first}: {word[0]} on the {best['model']} model ({_value(best[headline.column], headline.unit)}), "
-        f"{word[1]} on the {worst['model']} model ({_value(worst[headline.column], headline.unit)}); {tail}."
+        f"{first}: {word[0]} on the {_title(best)} model ({_value(best[headline.column], headline.unit)}), "
+        f"{word[1]} on the {_title(worst)} model ({_value(worst[headline.column], headline.unit)}); {tail}."
     )
+
+
+def _title(row: dict[str, Any]) -> str:
+    """A row's model in words (``simplified complete``, not its key ``simplified_complete``)."""
+    return get_model(row["model"]).title
 
 
 def sweep_answer(rows: list[dict[str, Any]], headline: Headline, names: list[str], units: dict[str, str]) -> str:
