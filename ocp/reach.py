@@ -7,8 +7,9 @@ model, start, bounds and horizon but without its terminal conditions. ``ocp.solv
 (replayed on the exact model) gets within :data:`~ocp.guess.REACH_TOL` of the target, the original problem is
 solved from it. Otherwise the question is asked on the exact model (:func:`exact_approach`): full excitation and
 the closest burst simulated there, the reachability problem shot there with the optimum's own bang-bang arcs, and
-the best of them tested for first-order optimality over every input (:func:`first_order_check`). A candidate that
-reaches the target starts the original problem; else the target is reported :class:`Unreachable` with that
+the best of them tested for first-order optimality over every input (:func:`first_order_check`) and, where the
+test fails, a descent along its moves (:func:`descend`). A candidate that reaches the target starts the original
+problem; else the target is reported :class:`Unreachable` with that
 closest exact approach and its test.
 """
 
@@ -104,6 +105,8 @@ class FirstOrder:
     """``φ(T)`` [rad] under the tested input."""
     best_move: Inputs | None = None
     """The input with the move that lowered ``φ(T)`` most (``None`` when none did): a closer approach, simulated."""
+    interior: bool = False
+    """Whether some input is between its bounds on some window (it was then moved either way)."""
 
     @property
     def holds(self) -> bool:
@@ -123,8 +126,9 @@ class FirstOrder:
             if self.at_horizon
             else f"and moving T by {self.dt:.2g} s either way raises it"
         )
+        how = "within its bounds" if self.interior else "off its bound"
         return (
-            f"first-order optimal on the exact model: moving any input {FIRST_ORDER_STEP:g} off its bound on any of "
+            f"first-order optimal on the exact model: moving any input {FIRST_ORDER_STEP:g} {how} on any of "
             f"{self.windows} windows raises phi(T) (by at least {self.smallest_rise:.2g} rad), {end}"
         )
 
@@ -135,43 +139,208 @@ def first_order_check(
     """:class:`FirstOrder` of the bang-bang input ``arcs`` up to ``T`` [s] for ``reach`` (min ``φ(T)``): the
     windows are ``windows`` equal parts of ``[0, T]`` cut at every switch, and each input is moved into its range on
     each."""
-    model, name = reach.model, reach.model.limit_state
-    upper = reach.final_time.upper if isinstance(reach.final_time, FreeTime) else T
-    at_horizon = T >= upper * (1 - 1e-9)
-    dt = T / windows / 10
-    lows, highs = input_bounds(reach)
-    edges = np.unique(np.concatenate([np.linspace(0.0, T, windows + 1), *[np.array(b.switches) for b in arcs]]))
-    mids = 0.5 * (edges[:-1] + edges[1:])
-    base = np.array([[b.values[int(np.searchsorted(b.switches, m, side="right"))] for m in mids] for b in arcs])
+    grid = _Grid(reach, arcs, T, windows)
+    return grid.test(grid.base, T)[0]
 
-    def run(levels: np.ndarray, until: float) -> Any:
-        ends = np.concatenate([edges[:-1], [until]])
-        control = Inputs(model.input_names, {b.name: PiecewiseConstant(ends, levels[i]) for i, b in enumerate(arcs)})
-        return simulate_exact(reach, control, until)
 
-    nominal = run(base, T if at_horizon else T + dt)
-    phi0 = float(nominal.value_at(name, T))
-    later = [] if at_horizon else [float(nominal.value_at(name, T + dt))]
-    time_change = min([float(nominal.value_at(name, T - dt)), *later]) - phi0
-    lowered, changes, best = [], [], (0.0, None)
-    for i, b in enumerate(arcs):
-        for k in range(mids.size):
-            levels = base.copy()
-            at_low = abs(levels[i, k] - lows[i]) <= abs(levels[i, k] - highs[i])
-            levels[i, k] += FIRST_ORDER_STEP * (highs[i] - lows[i]) * (1.0 if at_low else -1.0)
-            change = float(run(levels, T).value_at(name, T)) - phi0
-            if change < -FIRST_ORDER_NOISE:
-                lowered.append((b.name, float(edges[k]), float(edges[k + 1]), change))
-                if change < best[0]:
-                    best = (change, levels)
-            changes.append(change)
-    moved = None
-    if best[1] is not None:
-        levels = best[1]
-        moved = Inputs(model.input_names, {b.name: PiecewiseConstant(edges, levels[i]) for i, b in enumerate(arcs)})
-    return FirstOrder(
-        mids.size * len(arcs), tuple(lowered), float(min(changes)), at_horizon, dt, time_change, phi0, moved
-    )
+BOUND_NEAR = 1e-9
+"""An input level within this share of its range from a bound is at that bound (:class:`_Grid`'s test moves it
+into its range only)."""
+
+DESCENT_STEPS = 30
+"""Most moves :func:`descend` makes. A move changes one input's level on one window, or ``T``, and doubles the
+change while ``φ(T)`` falls; each round of moves starts with a test (one simulation per input and window)."""
+
+
+class _Grid:
+    """Piecewise-constant inputs on the windows of :func:`first_order_check` (``levels``: one row per input, one
+    column per window), simulated on the exact model; ``simulations`` counts them."""
+
+    def __init__(self, reach: OcpProblem, arcs: tuple[BangBang, ...], T: float, windows: int):
+        self.reach, self.arcs = reach, arcs
+        self.upper = reach.final_time.upper if isinstance(reach.final_time, FreeTime) else T
+        self.dt = T / windows / 10
+        self.lows, self.highs = input_bounds(reach)
+        edges = np.linspace(0.0, T, windows + 1)
+        self.edges = np.unique(np.concatenate([edges, *[np.array(b.switches) for b in arcs]]))
+        mids = 0.5 * (self.edges[:-1] + self.edges[1:])
+        self.base = np.array(
+            [[b.values[int(np.searchsorted(b.switches, m, side="right"))] for m in mids] for b in arcs]
+        )
+        self.simulations = 0
+
+    def control(self, levels: np.ndarray, until: float) -> Inputs:
+        """The input of ``levels``, its last window ending at ``until``."""
+        ends = np.concatenate([self.edges[:-1], [until]])
+        names = self.reach.model.input_names
+        return Inputs(names, {b.name: PiecewiseConstant(ends, levels[i]) for i, b in enumerate(self.arcs)})
+
+    def run(self, levels: np.ndarray, until: float) -> Any:
+        self.simulations += 1
+        return simulate_exact(self.reach, self.control(levels, until), until)
+
+    def phi(self, levels: np.ndarray, T: float, nominal: Any = None, k: int = 0) -> float:
+        """``φ(T)`` under ``levels``; given the ``nominal`` trajectory of inputs equal to ``levels`` before window
+        ``k``, simulated from that window's start on (each window's start is a restart of the integrator, so the
+        state there is the one a simulation from ``t = 0`` reaches: the same numbers, in less time)."""
+        name = self.reach.model.limit_state
+        if nominal is None or k == 0:
+            return float(self.run(levels, T).value_at(name, T))
+        t0 = float(self.edges[k])
+        at = int(np.searchsorted(nominal.t, t0))
+        x0 = np.array([nominal.states[s][at] for s in self.reach.model.state_names])
+        if nominal.t[at] != t0:  # not a sample: the dense output there
+            x0 = nominal.state_at(t0)
+        self.simulations += 1
+        return float(simulate_exact(self.reach, self.control(levels, T), T, x0, t0).value_at(name, T))
+
+    def test(self, levels: np.ndarray, T: float) -> tuple[FirstOrder, list[tuple[float, int, int, float]], float]:
+        """The test at ``levels`` and ``T``, its input moves that lowered ``φ(T)`` (change [rad], input, window, new
+        level; the largest fall first) and its better move of ``T`` (signed [s]). An input at a bound moves into
+        its range; one between its bounds either way (the lower ``φ(T)`` counts)."""
+        name = self.reach.model.limit_state
+        at_horizon = T >= self.upper * (1 - 1e-9)
+        dt = min(self.dt, T - self.edges[-2]) if T > self.edges[-2] else 0.0
+        nominal = self.run(levels, T if at_horizon else T + dt)
+        phi0 = float(nominal.value_at(name, T))
+        times = [(-dt, float(nominal.value_at(name, T - dt)))]
+        if not at_horizon:
+            times.append((dt, float(nominal.value_at(name, T + dt))))
+        time_move, time_phi = min(times, key=lambda m: m[1])
+        lowered, moves, changes, interior = [], [], [], False
+        for i, b in enumerate(self.arcs):
+            lo, hi = self.lows[i], self.highs[i]
+            step = FIRST_ORDER_STEP * (hi - lo)
+            for k in range(levels.shape[1]):
+                v = levels[i, k]
+                near_lo, near_hi = v - lo <= BOUND_NEAR * (hi - lo), hi - v <= BOUND_NEAR * (hi - lo)
+                ways = [1.0] if near_lo else [-1.0] if near_hi else [1.0, -1.0]
+                interior = interior or len(ways) == 2
+                tried = []
+                for way in ways:
+                    moved = levels.copy()
+                    moved[i, k] = min(max(v + way * step, lo), hi)
+                    tried.append((self.phi(moved, T, nominal, k) - phi0, float(moved[i, k])))
+                change, level = min(tried)
+                if change < -FIRST_ORDER_NOISE:
+                    lowered.append((b.name, float(self.edges[k]), float(self.edges[k + 1]), change))
+                    moves.append((change, i, k, level))
+                changes.append(change)
+        moves.sort()
+        best = None
+        if moves:
+            best = levels.copy()
+            best[moves[0][1], moves[0][2]] = moves[0][3]
+        first = FirstOrder(
+            levels.size,
+            tuple(lowered),
+            float(min(changes)),
+            at_horizon,
+            self.dt,
+            time_phi - phi0,
+            phi0,
+            self.control(best, T) if best is not None else None,
+            interior,
+        )
+        return first, moves, time_move
+
+    def descent(self, levels: np.ndarray, T: float, phi: float, made: int, test: FirstOrder, ended: str) -> Descent:
+        """The :class:`Descent` that ended at ``levels`` and ``T``."""
+        moved = tuple(
+            (b.name, float(self.edges[k]), float(self.edges[k + 1]), float(levels[i, k]))
+            for i, b in enumerate(self.arcs)
+            for k in np.flatnonzero(levels[i] != self.base[i])
+        )
+        return Descent(phi, self.control(levels, T), T, made, self.simulations, test, ended, moved)
+
+    def along(self, levels: np.ndarray, i: int, k: int, level: float, T: float, phi: float) -> tuple[np.ndarray, float]:
+        """``levels`` with input ``i`` on window ``k`` moved to ``level`` and on, the move doubled while ``φ(T)``
+        falls below ``phi`` and the input's bounds allow; ``levels`` and ``phi`` unchanged if the first move does
+        not lower it."""
+        lo, hi = self.lows[i], self.highs[i]
+        start, best, delta = levels[i, k], levels, level - levels[i, k]
+        while True:
+            moved = best.copy()
+            moved[i, k] = min(max(start + delta, lo), hi)
+            if best is not levels and moved[i, k] == best[i, k]:
+                return best, phi
+            lower = self.phi(moved, T)
+            if not lower < phi - FIRST_ORDER_NOISE:
+                return best, phi
+            best, phi, delta = moved, lower, 2.0 * delta
+
+
+@dataclass(frozen=True)
+class Descent:
+    """Where :func:`descend` ended: ``phi`` (``φ(T)`` there [rad]), the input (``control``) and ``T``, the moves it
+    made (``steps``), the simulations, and the first-order test there (``test``, the last one run)."""
+
+    phi: float
+    control: Inputs
+    T: float
+    steps: int
+    simulations: int
+    test: FirstOrder
+    ended: str = ""
+    """Why it stopped short of a test that holds: ``moves spent`` or ``stalled`` (the test's moves, made one by one,
+    lowered ``φ(T)`` no more); empty when the test holds."""
+    moved: tuple[tuple[str, float, float, float], ...] = ()
+    """The windows whose input it changed: input, window start and end [s], level there."""
+
+    def describe(self) -> str:
+        ended = f", stopped: {self.ended}" if self.ended else ""
+        where = ", ".join(f"{n} = {v:.3g} on [{a:.3g}, {b:.3g}] s" for n, a, b, v in self.moved)
+        return (
+            f"a descent along the test's moves ({self.steps} moves, {self.simulations} simulations{ended}: "
+            f"{where or 'none'}) gets to phi(T) = {self.phi:.5f} rad at T = {self.T:.4g} s, where it is "
+            f"{self.test.describe()}"
+        )
+
+
+def descend(
+    reach: OcpProblem,
+    arcs: tuple[BangBang, ...],
+    T: float,
+    windows: int = FIRST_ORDER_WINDOWS,
+    steps: int = DESCENT_STEPS,
+) -> Descent:
+    """From the bang-bang input ``arcs`` up to ``T`` [s], lower ``φ(T)`` on the exact model by the test's moves
+    (:func:`first_order_check`'s windows): take the move that lowers it most, go on along it (its length doubled
+    while ``φ(T)`` falls, within the input's bounds), then each of the test's other moves that still lowers it from
+    there, and test again, until the test holds or ``steps`` moves are made. A coordinate descent over
+    piecewise-constant inputs and ``T``: it ends where no single move lowers ``φ(T)``, the test's certificate."""
+    grid = _Grid(reach, arcs, T, windows)
+    levels = grid.base.copy()
+    made = 0
+    while True:
+        test, moves, time_move = grid.test(levels, T)
+        if test.holds or made == steps:
+            ended = "" if test.holds else "moves spent"
+            return grid.descent(levels, T, test.phi_final, made, test, ended)
+        phi = test.phi_final
+        if moves and moves[0][0] <= test.time_change:
+            # the test's moves in turn, each from where the last left off, before the next test (which certifies)
+            before = made
+            for _, i, k, level in moves:
+                if made == steps:
+                    break
+                levels, lower = grid.along(levels, i, k, level, T, phi)
+                made, phi = made + int(lower < phi), lower
+            if made == before:  # the test's moves lower phi(T) no more when made one by one: its noise
+                return grid.descent(levels, T, phi, made, test, "stalled")
+        else:  # T: moved the same way, doubling while phi(T) falls, within (the last window, the horizon]
+            made += 1
+            step, T_moved = time_move, T + time_move
+            phi += test.time_change
+            while True:
+                further = min(max(T + 2.0 * step, grid.edges[-2] + grid.dt), grid.upper)
+                if further == T_moved:
+                    break
+                lower = grid.phi(levels, further)
+                if not lower < phi - FIRST_ORDER_NOISE:
+                    break
+                T_moved, step, phi = further, 2.0 * step, lower
+            T = T_moved
 
 
 @dataclass(frozen=True)
@@ -201,7 +370,8 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
     there over the horizon (the latter's best ``T`` is where its ``φ`` is smallest: ``min φ(T)`` over ``T`` alone),
     and the reachability problem shot there (:func:`~ocp.switching.shoot_switches`) with the optimum's own bang-bang
     arcs when it has them. The best, when it is full excitation or a converged shot, gets
-    :func:`first_order_check`. The smoothed model the mesh solves can reach where the exact one cannot (the complete
+    :func:`first_order_check`; where that fails, :func:`descend` goes on along the test's moves, and its end is the
+    closest approach. The smoothed model the mesh solves can reach where the exact one cannot (the complete
     model at ``Bm`` = 500: ``φ`` = 0.0029 against 0.0099 rad under full excitation for 1 s), so only exact-model
     numbers are evidence of how close the leg gets."""
     name = reach.model.limit_state
@@ -251,9 +421,10 @@ def exact_approach(reach: OcpProblem, optimum: Solution | None, burst: Inputs, r
     first = first_order_check(reach, *local) if local is not None else None
     if first is not None:
         how = f"{how}; {first.describe()}"
-        if first.best_move is not None:
-            # the test's best move is a closer approach, simulated on the exact model: it is reported as the closest
-            phi = first.phi_final + min(m[3] for m in first.lowered)
-            how = f"{how}, to {name}(T) = {phi:.5f}: that input is the closest found"
-            control = first.best_move
+        if not first.holds:
+            # a closer approach exists along the test's moves: descend along them, and report where that ends
+            descent = descend(reach, *local)
+            if descent.phi < phi:
+                phi, control = descent.phi, descent.control
+                how = f"{how}; {descent.describe()}; that input is the closest found"
     return ExactApproach(phi, how, control, on_burst)

@@ -477,15 +477,18 @@ def _in_order(switches: list[np.ndarray], T: float) -> bool:
     return all(np.all(np.diff(np.concatenate([[0.0], s, [T]])) > 0.0) for s in switches)
 
 
-def simulate_exact(problem: OcpProblem, control: Inputs, T: float) -> Trajectory:
-    """The exact (unsmoothed) model from ``problem``'s initial state to ``T`` [s] under ``control`` (rtol 1e-10,
-    atol 1e-11 of the scales: the tolerances of every exact-model check of a shot)."""
+def simulate_exact(
+    problem: OcpProblem, control: Inputs, T: float, x0: np.ndarray | None = None, t0: float = 0.0
+) -> Trajectory:
+    """The exact (unsmoothed) model from ``problem``'s initial state (or ``x0`` at ``t0``) to ``T`` [s] under
+    ``control`` (rtol 1e-10, atol 1e-11 of the scales: the tolerances of every exact-model check of a shot)."""
     return simulate(
         problem.model,
         problem.params,
         control,
         T,
-        problem.initial_state(),
+        problem.initial_state() if x0 is None else x0,
+        t0=t0,
         rtol=1e-10,
         atol_scale=1e-11,
         smoothing=None,

@@ -18,6 +18,7 @@ from ocp.reach import (
     FIRST_ORDER_NOISE,
     UNREACHABLE,
     Unreachable,
+    descend,
     first_order_check,
     full_excitation,
     reachability_problem,
@@ -82,6 +83,31 @@ def test_first_order_check_rejects_a_silent_muscle_and_names_the_window():
     problem = _weak_reach()
     moved = simulate(problem.model, problem.params, check.best_move, 1.0, problem.initial_state(), rtol=1e-10)
     assert moved.value_at("phi", 1.0) == pytest.approx(check.phi_final + change, abs=1e-8)
+
+
+def test_a_descent_from_a_silent_muscle_ends_at_full_excitation_and_its_certificate():
+    # from n = 0 throughout, the test's moves switch n on window by window (each doubled up to 1) until no move
+    # lowers phi(T): the input is then full excitation, whose phi(T) = 0.16930 rad the test certifies above
+    reach = _weak_reach()
+    full = first_order_check(reach, (BangBang("n", (1.0,), ()),), 1.0)
+    descent = descend(reach, (BangBang("n", (0.0,), ()),), 1.0)
+    assert descent.test.holds and descent.ended == "" and descent.T == 1.0
+    assert descent.phi == pytest.approx(full.phi_final, abs=1e-9) and descent.phi == pytest.approx(0.16930, abs=1e-5)
+    assert np.array_equal(descent.control["n"].values, np.ones(20))  # measured: 20 moves, 206 simulations
+    assert descent.describe().startswith("a descent along the test's moves (20 moves, ")
+    # the same number from a run that starts at a window's start from the state a run from t = 0 reaches there
+    moved = simulate(reach.model, reach.params, descent.control, 1.0, reach.initial_state(), rtol=1e-10)
+    assert moved.value_at("phi", 1.0) == pytest.approx(descent.phi, abs=1e-9)
+
+
+def test_a_descent_out_of_moves_says_so():
+    reach = _weak_reach()
+    descent = descend(reach, (BangBang("n", (0.0,), ()),), 1.0, steps=3)
+    assert descent.steps == 3 and descent.ended == "moves spent" and not descent.test.holds
+    # lower than n = 0's phi(T) (the leg hanging, pi/2; measured 0.731 rad after 3 moves), not yet full excitation's
+    silent = first_order_check(reach, (BangBang("n", (0.0,), ()),), 1.0).phi_final
+    assert silent == pytest.approx(np.pi / 2, abs=1e-3) and 0.16930 + 0.1 < descent.phi < silent - 0.5
+    assert descent.describe().endswith(descent.test.describe()) and "stopped: moves spent" in descent.describe()
 
 
 @pytest.mark.slow
