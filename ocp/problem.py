@@ -22,9 +22,8 @@ BOUND_SLACK = 1e-6
 """How far, in the quantity's scale, the motion may pass a path bound it starts on (the max-force extension's
 ``φ̇ ≤ 0`` at the hanging rest), on the optimiser's mesh and on the exact shooting's path alike (the shooting holds
 every path bound with it, so that a bound the motion starts on is not an active constraint of zero gradient for
-SLSQP). The exact models
-drift from rest before a force builds (the complete model under full excitation from ``t = 0``: ``φ̇`` up to
-1.03e-6 rad/s, 1.03e-7 of its scale): held at 0, IPOPT found that mesh problem infeasible
+SLSQP). The exact models drift from rest before a force builds (the complete model under full excitation from
+``t = 0``: ``φ̇`` up to 1.03e-6 rad/s, 1.03e-7 of its scale): held at 0, IPOPT found that mesh problem infeasible
 (docs/decisions.md#start-on-bound)."""
 
 

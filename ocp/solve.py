@@ -164,6 +164,9 @@ START_LOOSEN = 1e-2
 (1e-2 of the scaled variable) moves the starting point that far inside its bounds, at the first points off the
 dynamics, from where the solve wandered (docs/decisions.md#start-on-bound)."""
 
+LOOSENED = f"the bounds the motion starts on loosened by {START_LOOSEN:g} of their scale"
+"""The note of the loosened solve's stages."""
+
 LOOSE_MAX_ITER = 500
 """Most IPOPT iterations of the loosened solve: from the default starts it took 15-138; from a guess that waits at
 rest on the bound it wandered, infeasible, for 3000 (docs/decisions.md#start-on-bound), and the problem is then
@@ -184,10 +187,11 @@ def _solve_loosened_first(problem: OcpProblem, options: CollocationOptions, gues
     try:
         capped = replace(options, ipopt=replace(options.ipopt, max_iter=min(options.ipopt.max_iter, LOOSE_MAX_ITER)))
         first = replace(solve_by_continuation(loose, capped, guess), options=options)
+        first = replace(first, stages=tuple(replace(st, note=LOOSENED) for st in first.stages))
         spent = list(first.stages)
         tight = warm_resolve(problem, first, role="tighten")
     except SolveFailed as exc:
-        what = "the tightened re-solve" if spent else "the solve with the bounds the motion starts on loosened"
+        what = "the tightened re-solve" if spent else f"the solve with {LOOSENED}"
         stage = Stage(
             "tighten" if spent else "solve",
             options.n_intervals,

@@ -49,6 +49,7 @@ def test_the_complete_extension_from_the_burst_is_the_burst_itself():
     problem = max_tendon_force("complete", variant="extension")
     sol = solve(problem, QUIET, Burst(0.0, 0.2))
     assert [st.role for st in sol.stages] == ["solve", "tighten"] and sol.stages[-1].kept
+    assert sol.stages[0].note == "the bounds the motion starts on loosened by 0.01 of their scale"
     assert sol.problem is problem and sol.problem.bounds == {"phi_dot": (None, 0.0)}
     assert sol.t_final == pytest.approx(0.0192, abs=1e-4)
     assert sol.objective == pytest.approx(1556.0, abs=0.2)

@@ -177,10 +177,12 @@ def stage_lines(solution: Solution) -> list[str]:
 
 
 def _stage_line(i: int, n: int, stage: Stage) -> str:
+    """The stage's line; its note (why it ran, or how its problem differed) in brackets."""
     kept = ", kept" if stage.kept else ""
+    note = f" ({stage.note})" if stage.note else ""
     return (
         f"IPOPT stage {i}/{n}, {stage_label(stage.role, stage.n_intervals)}: {stage.iterations} iterations, "
-        f"{stage.status}, {stage.solve_seconds:.2f} s{kept}"
+        f"{stage.status}, {stage.solve_seconds:.2f} s{note}{kept}"
     )
 
 
