@@ -151,6 +151,11 @@ DESCENT_STEPS = 30
 """Most moves :func:`descend` makes. A move changes one input's level on one window, or ``T``, and doubles the
 change while ``φ(T)`` falls; each round of moves starts with a test (one simulation per input and window)."""
 
+DESCENT_SIMULATIONS = 400
+"""After a test, :func:`descend` stops once it has run this many simulations: its measured descents took 155
+(the antagonist, 23 s where CVODES retries with Adams under sustained activation) and 206 (1.6 s), and a round
+of the two-input test is 41 (docs/decisions.md#reach-descent)."""
+
 
 class _Grid:
     """Piecewise-constant inputs on the windows of :func:`first_order_check` (``levels``: one row per input, one
@@ -282,8 +287,8 @@ class Descent:
     simulations: int
     test: FirstOrder
     ended: str = ""
-    """Why it stopped short of a test that holds: ``moves spent`` or ``stalled`` (the test's moves, made one by one,
-    lowered ``φ(T)`` no more); empty when the test holds."""
+    """Why it stopped short of a test that holds: ``moves spent``, ``simulations spent`` or ``stalled`` (the test's
+    moves, made one by one, lowered ``φ(T)`` no more); empty when the test holds."""
     moved: tuple[tuple[str, float, float, float], ...] = ()
     """The windows whose input it changed: input, window start and end [s], level there."""
 
@@ -303,19 +308,21 @@ def descend(
     T: float,
     windows: int = FIRST_ORDER_WINDOWS,
     steps: int = DESCENT_STEPS,
+    simulations: int = DESCENT_SIMULATIONS,
 ) -> Descent:
     """From the bang-bang input ``arcs`` up to ``T`` [s], lower ``φ(T)`` on the exact model by the test's moves
     (:func:`first_order_check`'s windows): take the move that lowers it most, go on along it (its length doubled
     while ``φ(T)`` falls, within the input's bounds), then each of the test's other moves that still lowers it from
-    there, and test again, until the test holds or ``steps`` moves are made. A coordinate descent over
-    piecewise-constant inputs and ``T``: it ends where no single move lowers ``φ(T)``, the test's certificate."""
+    there, and test again, until the test holds, ``steps`` moves are made or, after a test, ``simulations`` run. A
+    coordinate descent over piecewise-constant inputs and ``T``: it ends where no single move lowers ``φ(T)``, the
+    test's certificate."""
     grid = _Grid(reach, arcs, T, windows)
     levels = grid.base.copy()
     made = 0
     while True:
         test, moves, time_move = grid.test(levels, T)
-        if test.holds or made == steps:
-            ended = "" if test.holds else "moves spent"
+        if test.holds or made == steps or grid.simulations >= simulations:
+            ended = "" if test.holds else "moves spent" if made == steps else "simulations spent"
             return grid.descent(levels, T, test.phi_final, made, test, ended)
         phi = test.phi_final
         if moves and moves[0][0] <= test.time_change:

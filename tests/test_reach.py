@@ -100,6 +100,15 @@ def test_a_descent_from_a_silent_muscle_ends_at_full_excitation_and_its_certific
     assert moved.value_at("phi", 1.0) == pytest.approx(descent.phi, abs=1e-9)
 
 
+def test_a_descent_out_of_simulations_says_so():
+    # the budget is checked after a test: one test (21 simulations) and its round of moves, then the next test
+    reach = _weak_reach()
+    descent = descend(reach, (BangBang("n", (0.0,), ()),), 1.0, simulations=30)
+    assert descent.ended == "simulations spent" and not descent.test.holds
+    assert 30 <= descent.simulations <= 30 + 2 * 21 + 20 * 5  # two tests and one round's moves with their doublings
+    assert "stopped: simulations spent" in descent.describe()
+
+
 def test_a_descent_out_of_moves_says_so():
     reach = _weak_reach()
     descent = descend(reach, (BangBang("n", (0.0,), ()),), 1.0, steps=3)
