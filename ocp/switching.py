@@ -48,6 +48,11 @@ ACTIVE_BOUND_ROUNDING = 1e-9
 ends on an active bound to its rounding (the minimal model's extension wait: ``φ̇`` 1.0000000000003e-5 rad/s against
 the slack's 1e-5)."""
 
+PULSE_SHARE = 0.5
+"""A short window between two arcs at one bound is a pulse (an arc at the other bound) when its mean distance from
+their bound is at least this share of the input's range: closer to the other bound than to theirs. Nearer, and
+not noise (:data:`NOISE_SHARE`), it is neither: not bang-bang."""
+
 ROOT_TOLERANCE = 1e-9
 """Terminal residuals (in units of each state's scale) below which the root counts as found even when MINPACK
 reports no progress: it is then at the simulations' noise (rtol 1e-10)."""
@@ -80,7 +85,8 @@ after the last arc, whose mean distance from that bound is below this share of t
 noise, not a switch: it joins the arc(s). Measured on the complete model's min-time optima that a sweep or a resumed
 sweep reaches (docs/certified.md): single intervals at ``n`` = 0.943, 0.992, 0.932 inside the full arc and
 re-excitation blips of 0.058–0.281 over the last two intervals, mean distances 0.008–0.19. A short window between
-two arcs at one bound that is farther from it is a short pulse: an arc at the other bound keeping its ``∫u dt``
+two arcs at one bound that is closer to the other bound (:data:`PULSE_SHARE`) is a short pulse: an arc at the other
+bound keeping its ``∫u dt``
 (the complete model's untimed max-force optimum: 0.238, 0.969 over two 6.8 ms intervals between off arcs), which
 the shooting may then go without (docs/decisions.md#short-pulse)."""
 
@@ -138,7 +144,9 @@ def _one_input(
         va, vb = (lo, hi)[a], (lo, hi)[b]
         h = np.diff(nodes)[end + 1 : start]
         if a == b:
-            # a short pulse toward the other bound between two arcs at one bound (not noise: _absorb_noise kept it)
+            # a short pulse toward the other bound between two arcs at one bound, if closer to it than to theirs
+            if float(np.sum(h * np.abs(u[end + 1 : start] - va))) < PULSE_SHARE * (hi - lo) * float(np.sum(h)):
+                return None
             switches.extend(_pulse(h, u[end + 1 : start], nodes[end + 1 : start], va, hi + lo - va))
             values.extend([hi + lo - va, va])
             continue

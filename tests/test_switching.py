@@ -67,6 +67,7 @@ def test_a_switch_window_of_three_intervals_is_a_switch_however_long():
     [
         [1.0] * 50 + [0.5] * 4 + [0.0] * 50,  # a 4 ms window in 104 ms: more than 2 % of T and 3 intervals
         [1.0] * 50 + [0.5] * 4 + [1.0] * 50,  # a dip of 4 ms between two arcs at one bound: as long, not a pulse
+        [1.0] * 50 + [0.6] * 2 + [1.0] * 50,  # a short dip nearer its arcs' bound than the other: not a pulse
         [0.5] * 100,  # a plateau
         [0.5] + [1.0] * 99,  # an intermediate first interval
     ],
