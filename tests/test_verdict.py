@@ -9,7 +9,7 @@ import pytest
 from exact_shots import exact_shot
 
 from dynamics import get_model
-from problems.cli.verdict import verdict
+from problems.cli.verdict import replay_checks, verdict
 
 MODEL = get_model("minimal")
 
@@ -24,6 +24,22 @@ def test_a_replay_that_meets_everything_certifies_whatever_the_shots():
     judged = verdict([], UNCONVERGED, None, MODEL)
     assert judged.by == "replay" and judged.certified
     assert judged.line() == "certified: the exact-model replay meets the terminal conditions"
+
+
+@pytest.mark.parametrize(
+    ("terminal", "refined", "words"),
+    [
+        (True, True, "meets the terminal conditions and follows the optimiser within the accuracy asked for"),
+        (True, False, "meets the terminal conditions"),
+        (False, True, "follows the optimiser within the accuracy asked for"),
+        (False, False, "has no terminal condition to meet (--refine checks that it follows the optimiser)"),
+    ],
+)
+def test_the_replay_certificate_says_what_it_checked(terminal, refined, words):
+    # the max-force extension and impulse have no terminal condition: unrefined, their replay has nothing to miss
+    judged = verdict([], None, None, MODEL, replay_checks(terminal, refined))
+    assert judged.line() == f"certified: the exact-model replay {words}"
+    assert judged.describe()["certification"] == f"the replay {words}"
 
 
 def test_a_converged_shot_certifies_when_the_replay_misses():

@@ -34,7 +34,7 @@ from .answer import (
     stage_lines,
     switching_lines,
 )
-from .verdict import Verdict, verdict
+from .verdict import Verdict, replay_checks, verdict
 
 
 def finish(
@@ -68,7 +68,8 @@ def finish(
         if not refinement.certified:
             misses.append(f"misses the accuracy asked for: {refinement.reason}")
     optimum, posed = exact_optimum if exact_optimum is not None else (None, "")
-    judged = verdict(misses, switching, optimum, solution.model)
+    met = replay_checks(bool(solution.problem.terminal), refinement is not None)
+    judged = verdict(misses, switching, optimum, solution.model, met)
     if switching is not None:
         summary["switching"] = {**switching.describe(), "misses": list(judged.shot or ())}
     if optimum is not None:

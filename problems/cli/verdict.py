@@ -2,7 +2,8 @@
 JSON (docs/decisions.md#shot-certificate).
 
 Three certificates, tried in order. The **replay**: the mesh's optimal control replayed on the exact model meets
-the terminal conditions (and, with ``--refine``, follows the optimiser within ``--accuracy``). The **exact
+the terminal conditions (and, with ``--refine``, follows the optimiser within ``--accuracy``); a problem without
+terminal conditions solved without ``--refine`` has nothing its replay could miss, and the verdict says so. The **exact
 shooting**: the answer is bang-bang and its shooting on the exact model (:mod:`ocp.switching`) converged and meets
 the terminal conditions, ``φ ≥ 0`` and the path bounds; the answer is then the exact switch times and ``T``. The
 **exact optimum**: when settling re-posed the problem (the max-force peak's timing) and the re-posed problem's
@@ -27,6 +28,8 @@ class Verdict:
     trajectory: tuple[str, ...]
     shot: tuple[str, ...] | None
     optimum: tuple[str, ...] | None
+    met: str = "meets the terminal conditions"
+    """What the replay was checked for, in words (:func:`replay_checks`)."""
 
     @property
     def certified(self) -> bool:
@@ -44,7 +47,7 @@ class Verdict:
         """The JSON's ``certification``: what certifies the answer, or every reason it is not."""
         mesh = self._mesh
         if self.by == "replay":
-            return "the replay meets the terminal conditions"
+            return f"the replay {self.met}"
         if self.by == "exact shooting":
             return f"the exact shooting of the bang-bang answer meets them; the mesh's own trajectory: {mesh}"
         if self.by == "exact optimum":
@@ -58,7 +61,7 @@ class Verdict:
         """The last line of ``solve``."""
         mesh = self._mesh
         if self.by == "replay":
-            return "certified: the exact-model replay meets the terminal conditions"
+            return f"certified: the exact-model replay {self.met}"
         if self.by == "exact shooting":
             return (
                 "certified by the exact shooting: the bang-bang excitation at the exact switch times, simulated on the "
@@ -84,11 +87,29 @@ class Verdict:
         }
 
 
+def replay_checks(terminal: bool, refined: bool) -> str:
+    """What a replay that misses nothing was checked for: the terminal conditions (when the problem has any) and,
+    after ``--refine``, the accuracy over the whole trajectory. A problem with neither (the max-force extension or
+    impulse, unrefined) has nothing its replay could miss, and the words say so."""
+    if terminal and refined:
+        return "meets the terminal conditions and follows the optimiser within the accuracy asked for"
+    if terminal:
+        return "meets the terminal conditions"
+    if refined:
+        return "follows the optimiser within the accuracy asked for"
+    return "has no terminal condition to meet (--refine checks that it follows the optimiser)"
+
+
 def verdict(
-    trajectory: list[str], switching: ExactSwitching | None, optimum: ExactSwitching | None, model: Any
+    trajectory: list[str],
+    switching: ExactSwitching | None,
+    optimum: ExactSwitching | None,
+    model: Any,
+    met: str = "meets the terminal conditions",
 ) -> Verdict:
     """The :class:`Verdict` of a solve whose replay misses ``trajectory`` (empty: none), with the answer's exact shot
-    ``switching`` and the posed problem's exact optimum ``optimum`` (each ``None`` when not shot)."""
+    ``switching`` and the posed problem's exact optimum ``optimum`` (each ``None`` when not shot); ``met`` says what
+    the replay was checked for (:func:`replay_checks`)."""
     shot = tuple(switching.misses(model)) if switching is not None else None
     best = tuple(optimum.misses(model)) if optimum is not None else None
     if not trajectory:
@@ -99,4 +120,4 @@ def verdict(
         by = "exact optimum"
     else:
         by = None
-    return Verdict(by, tuple(trajectory), shot, best)
+    return Verdict(by, tuple(trajectory), shot, best, met)
