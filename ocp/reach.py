@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -259,20 +260,40 @@ class _Grid:
         return Descent(phi, self.control(levels, T), T, made, self.simulations, test, ended, moved)
 
     def along(self, levels: np.ndarray, i: int, k: int, level: float, T: float, phi: float) -> tuple[np.ndarray, float]:
-        """``levels`` with input ``i`` on window ``k`` moved to ``level`` and on, the move doubled while ``φ(T)``
-        falls below ``phi`` and the input's bounds allow; ``levels`` and ``phi`` unchanged if the first move does
-        not lower it."""
-        lo, hi = self.lows[i], self.highs[i]
-        start, best, delta = levels[i, k], levels, level - levels[i, k]
-        while True:
-            moved = best.copy()
-            moved[i, k] = min(max(start + delta, lo), hi)
-            if best is not levels and moved[i, k] == best[i, k]:
-                return best, phi
-            lower = self.phi(moved, T)
-            if not lower < phi - FIRST_ORDER_NOISE:
-                return best, phi
-            best, phi, delta = moved, lower, 2.0 * delta
+        """``levels`` with input ``i`` on window ``k`` moved to ``level`` and on (:func:`_doubled`, within the
+        input's bounds); ``levels`` and ``phi`` unchanged if the first move does not lower ``φ(T)``."""
+
+        def at(value: float) -> float:
+            moved = levels.copy()
+            moved[i, k] = value
+            return self.phi(moved, T)
+
+        start = float(levels[i, k])
+        value, phi = _doubled(start, level - start, self.lows[i], self.highs[i], at, phi)
+        if value == start:
+            return levels, phi
+        moved = levels.copy()
+        moved[i, k] = value
+        return moved, phi
+
+
+def _doubled(
+    start: float, delta: float, lo: float, hi: float, phi_at: Any, phi: float, first: float | None = None
+) -> tuple[float, float]:
+    """The line search of :func:`descend`: from ``start`` by ``delta``, the move doubled while ``φ(T)``
+    (``phi_at(value)``; ``first`` when the first move's is known) falls below ``phi`` by more than
+    :data:`FIRST_ORDER_NOISE`, within ``[lo, hi]``; the last value that lowered it (``start`` if none) and its
+    ``φ(T)``."""
+    best, known = start, first
+    while True:
+        value = min(max(start + delta, lo), hi)
+        if value == best:
+            return best, phi
+        lower = known if known is not None else phi_at(value)
+        known = None
+        if not lower < phi - FIRST_ORDER_NOISE:
+            return best, phi
+        best, phi, delta = value, lower, 2.0 * delta
 
 
 @dataclass(frozen=True)
@@ -337,17 +358,8 @@ def descend(
                 return grid.descent(levels, T, phi, made, test, "stalled")
         else:  # T: moved the same way, doubling while phi(T) falls, within (the last window, the horizon]
             made += 1
-            step, T_moved = time_move, T + time_move
-            phi += test.time_change
-            while True:
-                further = min(max(T + 2.0 * step, grid.edges[-2] + grid.dt), grid.upper)
-                if further == T_moved:
-                    break
-                lower = grid.phi(levels, further)
-                if not lower < phi - FIRST_ORDER_NOISE:
-                    break
-                T_moved, step, phi = further, 2.0 * step, lower
-            T = T_moved
+            lowest = min(grid.edges[-2] + grid.dt, T + time_move)
+            T, _ = _doubled(T, time_move, lowest, grid.upper, partial(grid.phi, levels), phi, phi + test.time_change)
 
 
 @dataclass(frozen=True)
