@@ -186,8 +186,8 @@ def _solve_loosened_first(problem: OcpProblem, options: CollocationOptions, gues
     spent: list[Stage] = []
     try:
         capped = replace(options, ipopt=replace(options.ipopt, max_iter=min(options.ipopt.max_iter, LOOSE_MAX_ITER)))
-        first = replace(solve_by_continuation(loose, capped, guess), options=options)
-        first = replace(first, stages=tuple(replace(st, note=LOOSENED) for st in first.stages))
+        first = solve_by_continuation(loose, capped, guess)
+        first = replace(first, options=options, stages=tuple(replace(st, note=LOOSENED) for st in first.stages))
         spent = list(first.stages)
         tight = warm_resolve(problem, first, role="tighten")
     except SolveFailed as exc:

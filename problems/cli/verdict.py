@@ -17,6 +17,9 @@ from typing import Any
 
 from ocp.switching import ExactSwitching
 
+TERMINAL_MET = "meets the terminal conditions"
+"""What a replay that misses nothing was checked for on a problem with terminal conditions, unrefined."""
+
 
 @dataclass(frozen=True)
 class Verdict:
@@ -28,7 +31,7 @@ class Verdict:
     trajectory: tuple[str, ...]
     shot: tuple[str, ...] | None
     optimum: tuple[str, ...] | None
-    met: str = "meets the terminal conditions"
+    met: str = TERMINAL_MET
     """What the replay was checked for, in words (:func:`replay_checks`)."""
 
     @property
@@ -92,9 +95,9 @@ def replay_checks(terminal: bool, refined: bool) -> str:
     after ``--refine``, the accuracy over the whole trajectory. A problem with neither (the max-force extension or
     impulse, unrefined) has nothing its replay could miss, and the words say so."""
     if terminal and refined:
-        return "meets the terminal conditions and follows the optimiser within the accuracy asked for"
+        return f"{TERMINAL_MET} and follows the optimiser within the accuracy asked for"
     if terminal:
-        return "meets the terminal conditions"
+        return TERMINAL_MET
     if refined:
         return "follows the optimiser within the accuracy asked for"
     return "has no terminal condition to meet (--refine checks that it follows the optimiser)"
@@ -105,7 +108,7 @@ def verdict(
     switching: ExactSwitching | None,
     optimum: ExactSwitching | None,
     model: Any,
-    met: str = "meets the terminal conditions",
+    met: str = TERMINAL_MET,
 ) -> Verdict:
     """The :class:`Verdict` of a solve whose replay misses ``trajectory`` (empty: none), with the answer's exact shot
     ``switching`` and the posed problem's exact optimum ``optimum`` (each ``None`` when not shot); ``met`` says what
