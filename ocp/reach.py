@@ -181,9 +181,10 @@ class _Grid:
         names = self.reach.model.input_names
         return Inputs(names, {b.name: PiecewiseConstant(ends, levels[i]) for i, b in enumerate(self.arcs)})
 
-    def run(self, levels: np.ndarray, until: float) -> Any:
+    def run(self, levels: np.ndarray, until: float, x0: np.ndarray | None = None, t0: float = 0.0) -> Any:
+        """``levels`` simulated on the exact model to ``until`` (from ``x0`` at ``t0``), counted."""
         self.simulations += 1
-        return simulate_exact(self.reach, self.control(levels, until), until)
+        return simulate_exact(self.reach, self.control(levels, until), until, x0, t0)
 
     def phi(self, levels: np.ndarray, T: float, nominal: Any = None, k: int = 0) -> float:
         """``φ(T)`` under ``levels``; given the ``nominal`` trajectory of inputs equal to ``levels`` before window
@@ -197,8 +198,7 @@ class _Grid:
         x0 = np.array([nominal.states[s][at] for s in self.reach.model.state_names])
         if nominal.t[at] != t0:  # not a sample: the dense output there
             x0 = nominal.state_at(t0)
-        self.simulations += 1
-        return float(simulate_exact(self.reach, self.control(levels, T), T, x0, t0).value_at(name, T))
+        return float(self.run(levels, T, x0, t0).value_at(name, T))
 
     def test(self, levels: np.ndarray, T: float) -> tuple[FirstOrder, list[tuple[float, int, int, float]], float]:
         """The test at ``levels`` and ``T``, its input moves that lowered ``φ(T)`` (change [rad], input, window, new
