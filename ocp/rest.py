@@ -22,8 +22,11 @@ from .guess import Guess, GuessRun, GuessSpec, simulated_run, warm_start_guess
 from .problem import OcpProblem
 from .solution import Solution
 
-INPUT_TOLERANCE = 1e-3
-"""An input within this of its lower bound counts as off (as :data:`ocp.switching.BOUND_TOLERANCE`)."""
+INPUT_TOLERANCE = 1e-2
+"""An input within this of its lower bound counts as off. What certifies a wait is the states at rest at its last
+node; this only finds where the input may come on. IPOPT leaves an off input at 1e-4 to 2e-3 on the reduced model,
+whose activation below ``a = c`` does nothing, and at 1e-3 such a blip in the first interval hid a 42 ms wait
+(docs/decisions.md#rest-blip)."""
 
 
 def initial_rest(solution: Solution, tolerances: np.ndarray, input_tolerance: float = INPUT_TOLERANCE) -> float:

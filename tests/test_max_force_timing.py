@@ -54,6 +54,17 @@ def test_initial_rest_is_the_last_node_at_rest_before_the_input_comes_on() -> No
     assert initial_rest(off_rest, tol) == 0.0
 
 
+def test_an_input_blip_that_leaves_the_states_at_rest_is_part_of_the_wait() -> None:
+    # docs/decisions.md#rest-blip: IPOPT leaves an off input at up to 2e-3 in the first interval (reduced model)
+    tol = Accuracy().tolerances(max_tendon_force("minimal").model)
+    blip = _waiting(3)
+    blip.u[0, 0] = 0.0018
+    assert initial_rest(blip, tol) == pytest.approx(0.3)
+    on = _waiting(3)
+    on.u[0, 0] = 0.02  # above INPUT_TOLERANCE (1e-2): the input may be on from t = 0
+    assert initial_rest(on, tol) == 0.0
+
+
 @pytest.fixture(scope="module")
 def min_time_minimal():
     return solve(min_time_extension("minimal"), _nodes(20))
@@ -116,6 +127,21 @@ def test_minimal_peak_timing_is_unique_and_certifies() -> None:
     for sol in timed:
         ft = float(sol.output("Ft", np.array([sol.t_final]))[0])
         assert ft >= 0.99 * 5481.9  # within 1 % of the untimed maximum (docs/decisions.md#max-force-mesh)
+
+
+@pytest.mark.slow
+def test_the_reduced_peak_is_timed_past_a_first_interval_blip() -> None:
+    # docs/decisions.md#rest-blip: from the rise-fall-rise guess (off on [0.1, 0.4) s) the reduced model's untimed
+    # optimum waits 0.042 s with n = 0.0018 in its first interval; counted as on, the wait was kept and the timing
+    # solve failed after 3000 iterations. Cut, the timed peak is 2611.5 N (0.995 of 2624.6 N) at 0.3950 s
+    problem = max_tendon_force("reduced")
+    first = solve(problem, QUIET, guess_controls("peak")[1])
+    assert first.u[0, 0] > 1e-3  # the blip
+    assert initial_rest(first, Accuracy().tolerances(problem.model)) == pytest.approx(0.042, abs=1e-3)
+    _, timed = earliest_peak(problem, first, QUIET)
+    assert timed.success and not any("failed" in note for note in timed.notes)
+    assert timed.t_final == pytest.approx(0.3950, abs=1e-3)
+    assert float(timed.output("Ft", np.array([timed.t_final]))[0]) == pytest.approx(2611.5, abs=1.0)
 
 
 @pytest.mark.slow
