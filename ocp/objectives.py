@@ -49,6 +49,9 @@ class Objective(abc.ABC):
 
     kind: ClassVar[str]
     requires_free_time: ClassVar[bool] = False
+    is_final_time: ClassVar[bool] = False
+    """Whether the value is the final time ``T`` itself (what an exact shooting may find as the earliest ``T`` at
+    which its terminal conditions can be met, :func:`ocp.switching.shoot_switches`)."""
 
     @property
     @abc.abstractmethod
@@ -106,6 +109,7 @@ class MinimizeFinalTime(Objective):
 
     kind: ClassVar[str] = "min_final_time"
     requires_free_time: ClassVar[bool] = True
+    is_final_time: ClassVar[bool] = True
 
     @property
     def maximize(self) -> bool:

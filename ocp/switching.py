@@ -21,6 +21,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -662,6 +663,8 @@ def _shoot(
             if best["z"] is not None and best["cost"] < cost(np.asarray(res.x)):
                 res.x = best["z"]
                 res.message = f"{res.message}; the best feasible point it simulated is reported"
+        if _earliest_form(problem, z0) and run(np.asarray(res.x))[0] is not None:
+            res = _polished(res, problem, run, terminal, path, scale, (lowest_T / scale, highest_T / scale), runs)
     z = np.asarray(res.x) * scale
     traj, T = run(np.asarray(res.x))
     parts, _ = unpack(z)
@@ -695,6 +698,152 @@ def _shoot(
         peaks=peaks,
         bound_violations=violations,
     )
+
+
+EARLIEST_T_TOLERANCE = 1e-10
+"""[share of the mesh's ``T``] The earliest-``T`` iteration (:func:`_earliest`) stops when a step moves ``T`` by
+less than this (4e-11 s on the max-force timing, where the simulations' noise moves the best ``Ft(T)`` by about
+1e-6 N, 1e-12 s of ``T``)."""
+
+EARLIEST_MAX_STEPS = 12
+"""Most steps in ``T`` of :func:`_earliest` (each a maximisation over the switches); 3 to 6 were taken."""
+
+EARLIEST_FTOL = 1e-12
+"""SLSQP's ``ftol`` in :func:`_earliest`'s maximisations (absolute, on the terminal miss in its scale)."""
+
+EARLIEST_MISS = 1e-7
+"""A best miss (in its scale) at which :func:`_earliest` has met the condition: 1e-4 N of ``Ft``, 2e-7 of the
+max-force timing's ``T``. The maximisations' own noise is about 1.4e-8 (SLSQP ends a little differently each time)."""
+
+POLISH_MARGIN = 1e-6
+"""[share of the scale] SLSQP's timing answer is polished by :func:`_earliest` only when the limit state and every
+path bound keep at least this margin: on an active one (the reduced model's timing ends on ``φ = 0``, 1.6e-11 rad)
+the polish's maximisations spent its whole budget without converging."""
+
+EARLIEST_STEP = 1e-6
+"""SLSQP's finite-difference step in :func:`_earliest`'s maximisations (in the switch times over the mesh's ``T``:
+about 0.4 µs). Its default, 1.5e-8, differences the simulations' noise (1e-9 of ``Ft``'s scale) into gradient
+errors of 0.07, and the maximum was missed by up to 4e-4 N, 3e-7 s of ``T``."""
+
+EARLIEST_MAX_SIMULATIONS = 400
+"""The simulations :func:`_earliest` may spend after SLSQP: each step in ``T`` is a maximisation (10-60
+simulations), and the max-force timings' polishes took 3-6 steps (docs/decisions.md#timing-envelope)."""
+
+
+def _polished(
+    res: Any, problem: OcpProblem, run: Any, terminal: Any, path: Any, time_scale: float, t_range: Any, runs: list[int]
+) -> Any:
+    """SLSQP's timing answer (``res``, converged or where it stopped) polished by :func:`_earliest`: SLSQP ends a
+    few µs of ``T`` from the earliest ``T``, differently from each start. Not on an active path bound or limit state
+    (:data:`POLISH_MARGIN`), where the polish's maximisations did not converge within its budget; SLSQP's answer
+    stands, with a message saying so, when the polish does not converge."""
+    margins = path(np.asarray(res.x))[: 1 + len(_path_bounds(problem))]
+    if float(np.min(margins)) <= POLISH_MARGIN:
+        return res
+    polished = _earliest(problem, run, terminal, path, np.asarray(res.x), time_scale, t_range, runs)
+    if polished.success:
+        return SimpleNamespace(x=polished.x, success=True, message=f"{res.message}; polished: {polished.message}")
+    return SimpleNamespace(x=res.x, success=res.success, message=f"{res.message}; not polished: {polished.message}")
+
+
+def _earliest_form(problem: OcpProblem, z0: np.ndarray) -> bool:
+    """Whether a shooting is :func:`_earliest`'s: the final time minimised, free, against one terminal condition,
+    with at least one switch to move besides ``T`` (the minimum-time case of one switch and two conditions is a
+    root)."""
+    return problem.free_time and problem.objective.is_final_time and len(problem.terminal) == 1 and z0.size >= 2
+
+
+def _earliest(
+    problem: OcpProblem,
+    run: Any,
+    terminal: Any,
+    path: Any,
+    z0: np.ndarray,
+    time_scale: float,
+    t_range: tuple[float, float],
+    runs: list[int],
+) -> SimpleNamespace:
+    """The earliest ``T`` at which the one terminal condition ``g(x(T)) = c`` can be met (all in the shooting's
+    scaled unknowns: the switches, then ``T``). At that ``T`` the switches that bring ``g(T)`` closest to ``c``
+    reach it exactly: ``T`` is the root of ``m(T) = best over the switches of ±(g(T) − c)``, the sign that of the
+    approach (from below when ``g`` starts below ``c``). Each ``m(T)`` is a smooth maximisation over the switches
+    (SLSQP, the path and order constraints held), and its value is insensitive to the switches' rounding, so the
+    root in ``T`` (secant steps within a bracket, else halving) is found to 1e-7 of the condition's scale. It polishes
+    SLSQP's answer: minimising ``T`` with ``g(T) = c`` as an equality ended 1-7 µs above the earliest ``T`` on the
+    max-force timing, differently from each start (docs/decisions.md#timing-envelope)."""
+    name, target = next(iter(problem.terminal.items()))
+    traj0, _ = run(z0)
+    start = traj0.value_at(name, 0.0) if traj0 is not None else target - 1.0
+    sense = 1.0 if start < target else -1.0
+    lowest, highest = t_range
+    switches = np.array(z0[:-1], dtype=float)
+    budget = runs[0] + EARLIEST_MAX_SIMULATIONS
+
+    def best(T: float, s: np.ndarray) -> tuple[float, np.ndarray, bool, str]:
+        """``m(T)`` and the switches that attain it, whether SLSQP converged and its message."""
+
+        def cost(sw: np.ndarray) -> float:
+            z = np.append(sw, T)
+            return -sense * float(terminal(z)[0]) if run(z)[0] is not None else 1e3  # no such control: worst
+
+        def spent(_: Any) -> None:
+            if runs[0] >= budget:
+                raise StopIteration
+
+        res = minimize(
+            cost,
+            np.minimum(s, T * (1.0 - 1e-9)),
+            method="SLSQP",
+            bounds=[(0.0, T)] * s.size,
+            constraints=[{"type": "ineq", "fun": lambda sw: path(np.append(sw, T))}],
+            options={"ftol": EARLIEST_FTOL, "maxiter": 100, "eps": EARLIEST_STEP},
+            callback=spent,
+        )
+        return -float(res.fun), np.asarray(res.x, dtype=float), bool(res.success), str(res.message)
+
+    T_a = float(z0[-1])
+    m_a, switches, ok, message = best(T_a, switches)
+    if not ok:
+        return SimpleNamespace(x=np.append(switches, T_a), success=False, message=f"at the start's T: {message}")
+    traj, _ = run(np.append(switches, T_a))
+    # d m/dT is the approach's rate d g/dt at T (in the scaled units): a Newton step first
+    slope = sense * _rate(traj, name, T_a * time_scale) * time_scale / problem.model.scale(name) if traj else 0.0
+    step = -m_a / slope if slope > 0.0 else -math.copysign(1e-3 * T_a, m_a)
+    T_b = float(np.clip(T_a + np.clip(step, -0.05 * T_a, 0.05 * T_a), lowest, highest))
+    below, above = (T_a, math.inf) if m_a < 0.0 else (-math.inf, T_a)  # m < 0: T too early
+    kept = np.append(switches, T_a) if m_a >= 0.0 else None  # the earliest T met so far, with its switches
+    converged = False
+    for _ in range(EARLIEST_MAX_STEPS):
+        m_b, sw_b, ok, message = best(T_b, switches)
+        if not ok:
+            break
+        switches = sw_b
+        if m_b >= 0.0:
+            above = min(above, T_b)
+            kept = np.append(sw_b, T_b)
+        else:
+            below = max(below, T_b)
+        if abs(T_b - T_a) < EARLIEST_T_TOLERANCE * float(z0[-1]) or abs(m_b) <= EARLIEST_MISS:
+            kept, converged = np.append(sw_b, T_b), True
+            break
+        T_c = T_b - m_b * (T_b - T_a) / (m_b - m_a) if m_b != m_a else T_b
+        if not below < T_c < above:
+            T_c = 0.5 * (below + above) if math.isfinite(below) and math.isfinite(above) else T_b + (T_b - T_a)
+        T_a, m_a, T_b = T_b, m_b, float(np.clip(T_c, lowest, highest))
+    if kept is None:
+        return SimpleNamespace(
+            x=np.append(switches, T_b), success=False, message=f"the condition was not reached: {message}"
+        )
+    if not converged:
+        stop = f"after {EARLIEST_MAX_SIMULATIONS} simulations, its budget" if runs[0] >= budget else message
+        return SimpleNamespace(x=kept, success=False, message=f"the earliest T not converged ({stop})")
+    return SimpleNamespace(x=kept, success=True, message="the earliest T at which the switches' best meets it")
+
+
+def _rate(traj: Trajectory, name: str, T: float) -> float:
+    """``d name/dt`` at ``T`` [s] (its unit per second): a backward difference over 1e-5 s of the trajectory."""
+    h = 1e-5
+    return (traj.value_at(name, T) - traj.value_at(name, T - h)) / h
 
 
 def _path_bounds(problem: OcpProblem) -> list[tuple[str, float | None, float | None]]:

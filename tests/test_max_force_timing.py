@@ -265,7 +265,8 @@ def test_the_cli_reports_the_exact_maximum_of_the_problem_as_posed(tmp_path, cap
     # reaches 0.995 of 5482.007 N, shot from the exact optimum's switching, so before its t_f
     timed = record["switching"]
     assert timed["success"] and timed["misses"] == [] and record["certified_by"] == "replay"
-    assert timed["finals"]["Ft"] == pytest.approx(0.995 * optimum["finals"]["Ft"], abs=1e-4)
+    # within the timing polish's stop, 1e-7 of Ft's scale (ocp.switching.EARLIEST_MISS)
+    assert timed["finals"]["Ft"] == pytest.approx(0.995 * optimum["finals"]["Ft"], abs=1.1e-4)
     assert timed["t_final"] < optimum["t_final"]
     assert printed.splitlines()[0].endswith(f"T = {timed['t_final']:.4f} s, Ft(T) = 5454.6 N.")
     assert "exact_optimum" not in json.loads(_min_time_record(tmp_path))  # settling did not replace min-time
@@ -279,19 +280,42 @@ def _min_time_record(tmp_path):
     return out.read_text()
 
 
-@pytest.mark.slow
-def test_an_unconverged_maximisation_reports_the_best_point_it_simulated(tmp_path):
-    # from the refined minimal optimum the shooting spends its 250-simulation budget; where SLSQP stopped, Ft was
-    # 56 N, while it had simulated the 5482.0 N maximum on the way (docs/decisions.md#exact-maximum)
+@pytest.fixture(scope="module")
+def minimal_refined(tmp_path_factory) -> tuple[dict, str]:
+    """``kneeocp solve max-force --model minimal --refine``: its JSON record and what it printed."""
+    import contextlib
+    import io
     import json
 
     from problems.cli import main
 
-    out = tmp_path / "mf.json"
-    assert main(["solve", "max-force", "--model", "minimal", "--refine", "--quiet", "--json", str(out)]) == 0
-    optimum = json.loads(out.read_text())["exact_optimum"]
+    out = tmp_path_factory.mktemp("minimal") / "mf.json"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["solve", "max-force", "--model", "minimal", "--refine", "--quiet", "--json", str(out)]) == 0
+    return json.loads(out.read_text()), printed.getvalue()
+
+
+@pytest.mark.slow
+def test_an_unconverged_maximisation_reports_the_best_point_it_simulated(minimal_refined):
+    # from the refined minimal optimum the shooting spends its 250-simulation budget; where SLSQP stopped, Ft was
+    # 56 N, while it had simulated the 5482.0 N maximum on the way (docs/decisions.md#exact-maximum)
+    optimum = minimal_refined[0]["exact_optimum"]
     assert abs(optimum["finals"]["Ft"] - 5482.007) < 0.01
     assert optimum["success"] or "the best feasible point it simulated is reported" in optimum["message"]
+
+
+@pytest.mark.slow
+def test_the_minimal_peak_is_shot_before_refinement_and_refined_as_it_is(minimal_refined):
+    # docs/decisions.md#refine-from-shot: the minimal model's mesh maximum (5481.4) is below the exact one (5481.5),
+    # so its own answer is refined; the shots come first, and the timing is polished
+    from ocp.exact_start import FROM_SHOT_NOTE
+
+    record, printed = minimal_refined
+    assert record["exact_optimum"]["objective"] > record["multistart"]["objective_max"]
+    assert not any(note.startswith(FROM_SHOT_NOTE) for note in record["notes"]) and FROM_SHOT_NOTE not in printed
+    assert record["certified"] and record["certified_by"] == "replay"
+    assert "polished: the earliest T" in record["switching"]["message"]
 
 
 def test_the_exact_timing_is_posed_at_the_exact_maximum():
