@@ -91,8 +91,7 @@ class SimulatedGuess(GuessSpec):
         return guess_run(problem, self.control)
 
     def make(self, trans: Transcription, run: GuessRun | None) -> Guess:
-        run = run or self.run(trans.problem)
-        return _on_points(trans, run.trajectory, run.control, _clip_time(trans.problem, run.T), run.source)
+        return on_points(trans, run or self.run(trans.problem))
 
 
 @dataclass(frozen=True)
@@ -134,6 +133,11 @@ def as_guess(guess: Any) -> GuessSpec:
     if isinstance(guess, str) and guess in named:
         return named[guess]()
     raise ValueError(f"guess must be 'simulation', 'linear', a control, a Solution or a GuessSpec, got {guess!r}")
+
+
+def on_points(trans: Transcription, run: GuessRun) -> Guess:
+    """``run``'s states and inputs on ``trans``' points, at its ``T`` (within the problem's final-time bounds)."""
+    return _on_points(trans, run.trajectory, run.control, _clip_time(trans.problem, run.T), run.source)
 
 
 def _on_points(trans: Transcription, traj: Trajectory, control: Inputs, T: float, source: str) -> Guess:

@@ -1,6 +1,7 @@
 """``solve``'s exact shots (problems.cli.solve._shots): the posed problem's optimum, then the answer's timing at the
-exact maximum, then, when that does not converge, the timing as the mesh posed it
-(docs/decisions.md#shot-certificate)."""
+exact maximum, then, when that does not converge, the timing as the mesh posed it (docs/decisions.md#shot-certificate);
+and the problem the answer's shot solved, which a mesh optimum above the exact one is re-solved as
+(docs/decisions.md#refine-from-shot)."""
 
 from __future__ import annotations
 
@@ -51,10 +52,11 @@ def _problems():
 def test_the_answer_is_the_timing_at_the_exact_maximum_when_it_converges(shots):
     calls, outcomes = shots
     outcomes.update(posed=True, exact=True, mesh=True)
-    optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    optimum, answer, solved = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert [c["which"] for c in calls] == ["posed", "exact"] and calls[1]["fallback"]
     assert calls[0]["reduce"] and not calls[1]["reduce"] and calls[1]["structure"] is None  # the mesh's arcs
     assert optimum.success and answer.message == "exact shot" and answer.removed == ()
+    assert solved.terminal == {"Ft": pytest.approx(0.995 * 6678.6)}  # the problem the answer's shot solved
 
 
 def test_the_answer_goes_without_the_arcs_the_exact_maximum_went_without(shots):
@@ -62,7 +64,7 @@ def test_the_answer_goes_without_the_arcs_the_exact_maximum_went_without(shots):
     # maximum's arcs, labelled with the mesh's switch times and the arc it went without
     calls, outcomes = shots
     outcomes.update(posed=True, exact=True, mesh=True, removed=("n = 0 on [0.02129, 0.09066] s",))
-    optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    optimum, answer, solved = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert [c["which"] for c in calls] == ["posed", "exact"]
     assert calls[1]["structure"] == optimum.inputs
     assert answer.removed == optimum.removed == ("n = 0 on [0.02129, 0.09066] s",)
@@ -72,23 +74,25 @@ def test_the_answer_goes_without_the_arcs_the_exact_maximum_went_without(shots):
 def test_the_mesh_timing_is_shot_when_the_exact_timing_does_not_converge(shots):
     calls, outcomes = shots
     outcomes.update(posed=True, exact=False, mesh=True)
-    _, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    _, answer, solved = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert [c["which"] for c in calls] == ["posed", "exact", "mesh"]
     assert answer.success and answer.simulations == 20 + 30 and answer.seconds == 1.0  # both tries counted
     assert answer.message == "mesh shot (the timing at the mesh's maximum; at the exact maximum: exact shot)"
+    assert solved.terminal == {"Ft": 6645.0}  # the mesh's timing, which converged
 
 
 def test_when_no_timing_converges_the_exact_one_is_reported_with_every_try_counted(shots):
     calls, outcomes = shots
     outcomes.update(posed=True, exact=False, mesh=False)
-    _, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    _, answer, solved = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert not answer.success and answer.simulations == 50 and answer.seconds == 1.0
     assert answer.message == "exact shot; the timing at the mesh's maximum: mesh shot"
+    assert solved.terminal == {"Ft": pytest.approx(0.995 * 6678.6)}
 
 
 def test_an_unconverged_maximum_leaves_the_timing_as_the_mesh_posed_it(shots):
     calls, outcomes = shots
     outcomes.update(posed=False, exact=True, mesh=True)
-    optimum, answer = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
+    optimum, answer, solved = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert [c["which"] for c in calls] == ["posed", "mesh"] and not calls[1]["fallback"]
-    assert not optimum.success and answer.message == "mesh shot"
+    assert not optimum.success and answer.message == "mesh shot" and solved.terminal == {"Ft": 6645.0}

@@ -8,6 +8,7 @@ from typing import Any
 
 from dynamics import SimulationFailed, Trajectory
 from ocp import Solution, SolveFailed, replay
+from ocp.exact_start import FROM_SHOT_NOTE
 from ocp.multistart import MultiStartResult
 from ocp.refine import Refinement
 from ocp.replay import certify
@@ -35,6 +36,9 @@ from .answer import (
     switching_lines,
 )
 from .verdict import Verdict, replay_checks, verdict
+
+NOTES = (TIMING_NOTE, FROM_SHOT_NOTE)
+"""The starts of the solution notes printed as notes (what was done and why), not as warnings."""
 
 
 def finish(
@@ -177,7 +181,7 @@ def _body(
     if eccentric and solution.problem.name.startswith("max-force"):
         lines.append(f"  note: {eccentric}")
     lines += [f"  note: {note}" for note in (idle_note(solution), graded_note(solution)) if note]
-    lines += [f"  note: {note}" for note in solution.notes if note.startswith(TIMING_NOTE)]
+    lines += [f"  note: {note}" for note in solution.notes if note.startswith(NOTES)]
     return lines
 
 
@@ -185,7 +189,7 @@ def _warnings(solution: Solution, summary: dict[str, Any]) -> list[str]:
     """What went wrong without failing the solve: the guard's notes, a replay far from the optimiser."""
     far = replay_warning(summary["replay"])
     dip = dip_warning(summary["min_angle"])
-    notes = [note for note in solution.notes if not note.startswith(TIMING_NOTE)]
+    notes = [note for note in solution.notes if not note.startswith(NOTES)]
     return [*notes, *(w for w in (dip, far) if w)]
 
 

@@ -6,7 +6,8 @@ import argparse
 from dataclasses import replace
 from typing import Any
 
-from ocp import OcpProblem, Solution, SolveFailed, solve
+from ocp import CollocationOptions, OcpProblem, Solution, SolveFailed, solve
+from ocp.exact_start import FROM_SHOT_NOTE, solve_from_shot
 from ocp.multistart import solve_multistart
 from ocp.refine import Accuracy, refine
 from ocp.switching import ExactSwitching, shoot_switches
@@ -177,9 +178,15 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
                 )
                 solution = multistart.best
                 extra = {"multistart": report_multistart(multistart), **extra}
-            posed = problem
+            posed, untimed = problem, solution
             if entry.settle is not None:
                 problem, solution = entry.settle(problem, solution, options)
+            shots = None
+            if args.refine and problem is not posed and not args.no_exact_switching:
+                # a settled answer is shot before refinement; a mesh optimum above the exact one is refined from
+                # the exact answer instead
+                shots = _shots(entry, posed, problem, solution)
+                problem, solution = _from_shot(problem, solution, shots, options, posed, untimed)
             if args.refine:
                 refinement = refine(solution, Accuracy(args.accuracy, args.state_accuracy), problem=problem)
                 solution = refinement.solution
@@ -187,16 +194,21 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
         return failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    optimum, switching = (None, None) if args.no_exact_switching else _shots(entry, posed, problem, solution)
+    if shots is None and not args.no_exact_switching:
+        shots = _shots(entry, posed, problem, solution)
+    optimum, switching, _ = shots if shots is not None else (None, None, None)
     exact = (optimum, posed.objective.describe()) if optimum is not None else None
     return finish(
         args, solution, extra, multistart=multistart, refinement=refinement, switching=switching, exact_optimum=exact
     )
 
 
-def _shots(
-    entry: ProblemEntry, posed: OcpProblem, settled: OcpProblem, solution: Solution
-) -> tuple[ExactSwitching | None, ExactSwitching | None]:
+Shots = tuple[ExactSwitching | None, ExactSwitching | None, OcpProblem]
+"""What :func:`_shots` returns: the exact optimum of the problem as posed, the answer's exact shot and the problem
+that shot solved."""
+
+
+def _shots(entry: ProblemEntry, posed: OcpProblem, settled: OcpProblem, solution: Solution) -> Shots:
     """The exact shots of an answer: the optimum of the problem as posed (when settling replaced it: the peak's
     timing), and the answer's own, of the settled problem re-posed from that optimum (the timing at 0.995 of the
     exact maximum, from the mesh's switching, else from the exact optimum's). When that does not converge, the
@@ -206,21 +218,64 @@ def _shots(
     optimum = None if settled is posed else shoot_switches(solution, posed, reduce=True)
     exact = entry.exact_settle(posed, optimum) if optimum is not None and entry.exact_settle is not None else None
     if exact is None:
-        return optimum, shoot_switches(solution, settled)
+        return optimum, shoot_switches(solution, settled), settled
     arcs = optimum.inputs if optimum.removed else None  # the mesh's own, unless the optimum went without some
     answer = _without_removed(shoot_switches(solution, exact, arcs, fallback=optimum), optimum)
     if answer is None or answer.success:
-        return optimum, answer
+        return optimum, answer, exact
     mesh = shoot_switches(solution, settled)
     if mesh is None:
-        return optimum, answer
-    kept, words = (
-        (mesh, f"{mesh.message} (the timing at the mesh's maximum; at the exact maximum: {answer.message})")
+        return optimum, answer, exact
+    kept, words, shot = (
+        (mesh, f"{mesh.message} (the timing at the mesh's maximum; at the exact maximum: {answer.message})", settled)
         if mesh.success
-        else (answer, f"{answer.message}; the timing at the mesh's maximum: {mesh.message}")
+        else (answer, f"{answer.message}; the timing at the mesh's maximum: {mesh.message}", exact)
     )
-    return optimum, replace(
+    both = replace(
         kept, simulations=answer.simulations + mesh.simulations, seconds=answer.seconds + mesh.seconds, message=words
+    )
+    return optimum, both, shot
+
+
+def _from_shot(
+    settled: OcpProblem,
+    solution: Solution,
+    shots: Shots,
+    options: CollocationOptions,
+    posed: OcpProblem,
+    untimed: Solution,
+) -> tuple[OcpProblem, Solution]:
+    """The problem and solution to refine (docs/decisions.md#refine-from-shot). When the mesh's optimum of the
+    problem as posed (``untimed``) is better than the exact model's (the shots' first), part of it is the mesh's:
+    the problem the answer's exact shot solved is then solved on ``solution``'s mesh size from that shot
+    (:func:`ocp.exact_start.solve_from_shot`). Otherwise, when the shot did not converge, or (with a warning) when
+    that solve fails: the settled ones."""
+    optimum, answer, shot_problem = shots
+    if optimum is None or answer is None or not answer.success or not optimum.success:
+        return settled, solution
+    if not posed.objective.better(untimed.objective, optimum.objective):
+        return settled, solution
+    try:
+        started = solve_from_shot(shot_problem, replace(options, n_intervals=solution.n_intervals), answer)
+    except SolveFailed as exc:
+        note = (
+            f"the solve from the exact shot's bang-bang input failed ({exc.status} after {exc.iterations} "
+            "iterations): the mesh's own answer is refined"
+        )
+        return settled, replace(solution, notes=(*solution.notes, note))
+    note = FROM_SHOT_NOTE + (
+        f"the mesh's optimum ({untimed.objective:.1f}) is better than the exact model's ({optimum.objective:.1f}, "
+        f"{posed.objective.describe()}), so {shot_problem.description} was solved from the exact bang-bang input, "
+        f"in {started.iterations} iterations (the mesh's own answer: t_f = {solution.t_final:.4f} s)"
+    )
+    return shot_problem, replace(
+        started,
+        iterations=solution.iterations + started.iterations,
+        wall_time_s=solution.wall_time_s + started.wall_time_s,
+        build_time_s=solution.build_time_s + started.build_time_s,
+        guard_time_s=solution.guard_time_s + started.guard_time_s,
+        stages=tuple(replace(st, kept=False) for st in solution.stages) + started.stages,
+        notes=(*solution.notes, *started.notes, note),
     )
 
 
