@@ -262,7 +262,13 @@ def _from_shot(
             f"the solve from the exact shot's bang-bang input failed ({exc.status} after {exc.iterations} "
             "iterations): the mesh's own answer is refined"
         )
-        return settled, replace(solution, notes=(*solution.notes, note))
+        counted = replace(
+            solution,
+            iterations=solution.iterations + exc.iterations,
+            wall_time_s=solution.wall_time_s + exc.wall_time_s,
+            notes=(*solution.notes, note),
+        )
+        return settled, counted
     note = FROM_SHOT_NOTE + (
         f"the mesh's optimum ({untimed.objective:.1f}) is better than the exact model's ({optimum.objective:.1f}, "
         f"{posed.objective.describe()}), so {shot_problem.description} was solved from the exact bang-bang input, "
