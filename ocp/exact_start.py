@@ -21,7 +21,7 @@ from .solve import solve
 from .switching import ExactSwitching
 
 SHOT_START_MAX_ITER = 500
-"""IPOPT's iteration limit for the solve from an exact shot: it starts next to an optimum (measured: 74 to 98
+"""IPOPT's iteration limit for the solve from an exact shot: it starts next to an optimum (measured: 74 to 160
 iterations on the max-force peaks); one that does not converge within this leaves the mesh's own answer to be
 refined."""
 
