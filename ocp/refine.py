@@ -35,7 +35,7 @@ from .mesh import MeshLayout
 from .options import MAX_INTERVALS
 from .problem import OcpProblem
 from .replay import ReplayReport, replay
-from .solution import Solution, SolveFailed
+from .solution import Solution, SolveFailed, after
 from .solve import WARM_IPOPT, solve_on_mesh, warm_resolve
 
 HYPEREXTENSION_TOLERANCE = 1e-7
@@ -453,17 +453,7 @@ def refine(
 def _combined(original: Solution, refined: Solution) -> Solution:
     """``refined`` with the record of every solve behind it: ``original``'s stages, then the refinement's, and the
     iterations and seconds of all."""
-    earlier = tuple(replace(st, kept=False) for st in original.stages)
-    return replace(
-        refined,
-        iterations=original.iterations + refined.iterations,
-        wall_time_s=original.wall_time_s + refined.wall_time_s,
-        build_time_s=original.build_time_s + refined.build_time_s,
-        guard_time_s=original.guard_time_s + refined.guard_time_s,
-        guess=original.guess,
-        stages=earlier + refined.stages,
-        notes=original.notes + refined.notes,
-    )
+    return replace(after(original, refined), guess=original.guess)
 
 
 def _miss(

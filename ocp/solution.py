@@ -18,7 +18,7 @@ import math
 import platform
 import zipfile
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import casadi as ca
@@ -319,6 +319,20 @@ MEMBERS = ("meta", "tau", "t_points", "x_points", "u", "n")
 
 MAX_META_BYTES = 1 << 20
 """Largest metadata record read [bytes] (a solution's is a few kB, its mesh fractions included)."""
+
+
+def after(earlier: Solution, later: Solution, *notes: str) -> Solution:
+    """``later`` with the record of every solve behind it: ``earlier``'s stages (no longer kept) before its own, the
+    iterations and seconds (IPOPT, build, guard) of both, and both solutions' notes followed by ``notes``."""
+    return replace(
+        later,
+        iterations=earlier.iterations + later.iterations,
+        wall_time_s=earlier.wall_time_s + later.wall_time_s,
+        build_time_s=earlier.build_time_s + later.build_time_s,
+        guard_time_s=earlier.guard_time_s + later.guard_time_s,
+        stages=tuple(replace(st, kept=False) for st in earlier.stages) + later.stages,
+        notes=(*earlier.notes, *later.notes, *notes),
+    )
 
 
 def _member_header(archive: zipfile.ZipFile, name: str) -> tuple[zipfile.ZipInfo, tuple[int, ...], np.dtype, int]:

@@ -27,7 +27,7 @@ from .options import CollocationOptions
 from .problem import OcpProblem
 from .reach import Unreachable, exact_approach, reachability_problem
 from .replay import replay
-from .solution import Solution, SolveFailed, Stage
+from .solution import Solution, SolveFailed, Stage, after
 
 SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
@@ -212,16 +212,7 @@ def _solve_loosened_first(problem: OcpProblem, options: CollocationOptions, gues
             stages=tuple(replace(st, kept=False) for st in spent) + posed.stages,
             notes=(*posed.notes, f"{what} failed ({exc.status}): solved as posed"),
         )
-    return replace(
-        tight,
-        options=first.options,
-        iterations=first.iterations + tight.iterations,
-        wall_time_s=first.wall_time_s + tight.wall_time_s,
-        build_time_s=first.build_time_s + tight.build_time_s,
-        guess=first.guess,
-        stages=tuple(replace(st, kept=False) for st in first.stages) + tight.stages,
-        notes=(*first.notes, *tight.notes),
-    )
+    return replace(after(first, tight), options=first.options, guess=first.guess)
 
 
 def _solve_past_the_burst_search(problem: OcpProblem, options: CollocationOptions, exc: UnreachableByBurst) -> Solution:

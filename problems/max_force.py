@@ -31,7 +31,7 @@ from ocp.guess import GuessRun
 from ocp.multistart import MultiStartResult, solve_multistart
 from ocp.refine import Accuracy
 from ocp.rest import WithoutRest, initial_rest
-from ocp.solution import Solution, SolveFailed
+from ocp.solution import Solution, SolveFailed, after
 from ocp.solve import solve
 from ocp.switching import ExactSwitching
 
@@ -219,15 +219,7 @@ def earliest_peak(
         f"t_f = {solution.t_final:.4f} s (after {rest:.4f} s at rest); waiting at rest is free, so the maximum's own "
         "t_f is not unique"
     )
-    return timing, replace(
-        timed,
-        iterations=solution.iterations + timed.iterations,
-        wall_time_s=solution.wall_time_s + timed.wall_time_s,
-        build_time_s=solution.build_time_s + timed.build_time_s,
-        guard_time_s=solution.guard_time_s + timed.guard_time_s,
-        stages=tuple(replace(st, kept=False) for st in solution.stages) + timed.stages,
-        notes=(*solution.notes, *timed.notes, note),
-    )
+    return timing, after(solution, timed, note)
 
 
 def exact_timing(posed: OcpProblem, optimum: ExactSwitching) -> OcpProblem | None:

@@ -10,6 +10,7 @@ from ocp import CollocationOptions, OcpProblem, Solution, SolveFailed, solve
 from ocp.exact_start import FROM_SHOT_NOTE, solve_from_shot
 from ocp.multistart import solve_multistart
 from ocp.refine import Accuracy, refine
+from ocp.solution import after
 from ocp.switching import ExactSwitching, shoot_switches
 
 from ..plots.style import DEGREES_HELP
@@ -274,15 +275,7 @@ def _from_shot(
         f"{posed.objective.describe()}), so {shot_problem.description} was solved from the exact bang-bang input, "
         f"in {started.iterations} iterations (the mesh's own answer: t_f = {solution.t_final:.4f} s)"
     )
-    return shot_problem, replace(
-        started,
-        iterations=solution.iterations + started.iterations,
-        wall_time_s=solution.wall_time_s + started.wall_time_s,
-        build_time_s=solution.build_time_s + started.build_time_s,
-        guard_time_s=solution.guard_time_s + started.guard_time_s,
-        stages=tuple(replace(st, kept=False) for st in solution.stages) + started.stages,
-        notes=(*solution.notes, *started.notes, note),
-    )
+    return shot_problem, after(solution, started, note)
 
 
 def _without_removed(answer: ExactSwitching | None, optimum: ExactSwitching) -> ExactSwitching | None:
