@@ -221,7 +221,59 @@ def cvodes_piece(
 ) -> Piece:
     """One input segment ``[ta, tb]`` by CVODES: its BDF method at :data:`CVODES_TOLERANCE_FACTOR` of the nominal
     tolerances, or with ``adams`` its Adams method at :data:`CVODES_ADAMS_TOLERANCE_FACTOR` of them (the retry of a
-    segment BDF fails on). Raises :class:`SimulationFailed` with CVODES' flag."""
+    segment BDF fails on). Raises :class:`SimulationFailed` with CVODES' flag. Remembered: the same piece asked
+    for again (:data:`PIECE_MEMORY`) is the same object, its arrays read-only."""
+    na, nb = np.asarray(nfun(ta), dtype=float), np.asarray(nfun(tb), dtype=float)
+    arrays = (np.asarray(x, dtype=float), np.asarray(pv, dtype=float), na, nb)
+    keys = tuple(a.tobytes() for a in arrays)
+    return _remembered_piece(model, smoothing, *keys, float(ta), float(tb), rtol, atol_scale, max_step, adams)
+
+
+PIECE_MEMORY = 256
+"""How many CVODES pieces :func:`cvodes_piece` remembers. A piece is a pure function of its start state, inputs,
+span and tolerances, so a simulation that shares a prefix with a recent one (the shooting's finite differences in
+a later switch time or in ``T``) takes those pieces from memory, bit for bit (docs/decisions.md#piece-memory)."""
+
+
+@functools.lru_cache(maxsize=PIECE_MEMORY)
+def _remembered_piece(
+    model: Model,
+    smoothing: Smoothing | None,
+    x_bytes: bytes,
+    pv_bytes: bytes,
+    na_bytes: bytes,
+    nb_bytes: bytes,
+    ta: float,
+    tb: float,
+    rtol: float,
+    atol_scale: float,
+    max_step: float,
+    adams: bool,
+) -> Piece:
+    """:func:`cvodes_piece` on its arguments as bytes (hashable, exact), its arrays read-only: shared by every
+    simulation that asks for the same piece."""
+    x, pv, na, nb = (np.frombuffer(b, dtype=float) for b in (x_bytes, pv_bytes, na_bytes, nb_bytes))
+    piece = _integrate_piece(model, smoothing, x, pv, na, nb, ta, tb, rtol, atol_scale, max_step, adams)
+    for array in (piece.t, piece.y, piece.u):
+        array.setflags(write=False)
+    return piece
+
+
+def _integrate_piece(
+    model: Model,
+    smoothing: Smoothing | None,
+    x: np.ndarray,
+    pv: np.ndarray,
+    na: np.ndarray,
+    nb: np.ndarray,
+    ta: float,
+    tb: float,
+    rtol: float,
+    atol_scale: float,
+    max_step: float,
+    adams: bool,
+) -> Piece:
+    """CVODES on ``[ta, tb]`` from ``x`` with the input affine from ``na`` to ``nb`` (:func:`cvodes_piece`)."""
     span = tb - ta
     intervals = _grid_intervals(span)
     step = max_step / span if np.isfinite(max_step) else 0.0
@@ -231,7 +283,6 @@ def cvodes_piece(
         model, smoothing, tol * rtol, tol * atol_scale, intervals, step, CVODES_MAX_NUM_STEPS, options
     )
     scale = model.state_scale
-    na, nb = np.asarray(nfun(ta), dtype=float), np.asarray(nfun(tb), dtype=float)
     try:
         res = integ(x0=x / scale, p=np.concatenate((na, nb, [span], pv)))
     except RuntimeError as exc:
