@@ -306,7 +306,9 @@ FALLBACK_HESSIAN = "exact"
 """The Hessian of a refinement re-solve's second try, when the first, with L-BFGS, spends :data:`REFINE_MAX_ITER`:
 near the previous mesh's optimum the exact Hessian converges where L-BFGS's dual infeasibility wobbles at 1e-3 to
 1e-2 (measured on the complete model's timed max-force peak, 126 and 143 intervals: 215 and 353 iterations against
-500 without convergence; docs/decisions.md#max-force-timing). A re-solve that converges with L-BFGS is unchanged."""
+500 without convergence; docs/decisions.md#max-force-timing). A re-solve that converges with L-BFGS is unchanged. A
+re-solve with a narrower smoothing gets no second try: on the reduced model's max-force peak it failed too, after
+another 500 iterations, and no such try converged in the certification report (docs/decisions.md#narrow-no-fallback)."""
 
 
 def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProblem, second_try: bool = True) -> Solution:
@@ -431,7 +433,7 @@ def refine(
             break
         started = time.perf_counter()
         try:
-            resolved = resolve_on_layout(current, layout, problem, second_try=plain is None)
+            resolved = resolve_on_layout(current, layout, problem, second_try=plain is None and not smoothing_cause)
         except SolveFailed as exc:
             if plain is None:
                 reason += f"; {change} failed: {exc.status}"

@@ -200,10 +200,22 @@ def test_a_mesh_that_meets_the_accuracy_on_its_own_model_narrows_the_smoothing_f
 
 
 @pytest.mark.slow
-def test_the_reduced_min_time_optimum_certifies_in_two_re_solves(reduced_min_time):
+def test_the_reduced_min_time_optimum_certifies_in_two_re_solves(reduced_min_time, monkeypatch):
     # the kink cuts take the first re-solve's own-model error below the tolerance, so the second narrows the
-    # smoothing and meets the accuracy (three re-solves with equal splits: 100 -> 101 -> 102 -> 102, measured)
+    # smoothing and meets the accuracy (three re-solves with equal splits: 100 -> 101 -> 102 -> 102, measured).
+    # Neither re-solve would get an exact-Hessian second try: the kink cuts' has the equal split to fall back on,
+    # the narrowing none (docs/decisions.md#narrow-no-fallback)
+    import ocp.refine as refine_module
+
+    real, tries = refine_module.resolve_on_layout, []
+
+    def recorded(solution, layout, problem, second_try=True):
+        tries.append(second_try)
+        return real(solution, layout, problem, second_try)
+
+    monkeypatch.setattr(refine_module, "resolve_on_layout", recorded)
     result = refine(reduced_min_time)
+    assert tries == [False, False]
     assert result.certified
     assert [r.n_intervals for r in result.rounds] == [100, 103, 103]
     assert result.rounds[1].own_model_error < 1.0 and result.rounds[2].smoothing_narrowed == 10.0
