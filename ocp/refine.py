@@ -35,7 +35,7 @@ from .mesh import MeshLayout
 from .options import MAX_INTERVALS
 from .problem import OcpProblem
 from .replay import ReplayReport, replay
-from .solution import Solution, SolveFailed, after
+from .solution import Solution, SolveFailed, Stage, after
 from .solve import WARM_IPOPT, solve_on_mesh, warm_resolve
 
 HYPEREXTENSION_TOLERANCE = 1e-7
@@ -330,7 +330,12 @@ def resolve_on_layout(solution: Solution, layout: MeshLayout, problem: OcpProble
         if not second_try or exc.status != "Maximum_Iterations_Exceeded" or ipopt.hessian != "limited-memory":
             raise
         exact = replace(warm_options, ipopt=replace(warm_options.ipopt, hessian=FALLBACK_HESSIAN))
-        resolved = solve_on_mesh(problem, exact, WarmStart(solution), layout, role="refine")
+        try:
+            resolved = solve_on_mesh(problem, exact, WarmStart(solution), layout, role="refine")
+        except SolveFailed as again:  # both tries' work is what the failure cost
+            again.iterations += exc.iterations
+            again.wall_time_s += exc.wall_time_s
+            raise
         resolved = replace(
             resolved,
             iterations=exc.iterations + resolved.iterations,
@@ -436,20 +441,40 @@ def refine(
             resolved = resolve_on_layout(current, layout, problem, second_try=plain is None and not smoothing_cause)
         except SolveFailed as exc:
             if plain is None:
-                reason += f"; {change} failed: {exc.status}"
+                reason += f"; {change} failed: {exc.status} after {exc.iterations} iterations"
+                current = _with_failure(current, exc, layout.n_intervals, change)
                 break
             # the kink cuts' mesh did not converge: the equal split's, as without them (its iterations counted)
             try:
                 resolved = resolve_on_layout(current, plain, problem)
             except SolveFailed as again:
                 reason += (
-                    f"; {change} failed: {exc.status}, on {plain.n_intervals} without the kink cuts: {again.status}"
+                    f"; {change} failed: {exc.status} after {exc.iterations} iterations, on {plain.n_intervals} "
+                    f"without the kink cuts: {again.status} after {again.iterations}"
                 )
+                current = _with_failure(current, exc, layout.n_intervals, change)
+                current = _with_failure(current, again, plain.n_intervals, f"{change} without the kink cuts")
                 break
-            resolved = replace(resolved, iterations=exc.iterations + resolved.iterations)
+            resolved = replace(
+                resolved,
+                iterations=exc.iterations + resolved.iterations,
+                wall_time_s=exc.wall_time_s + resolved.wall_time_s,
+            )
         iterations, seconds = resolved.iterations, time.perf_counter() - started
         current = _combined(current, resolved)
     return Refinement(current, tuple(rounds), accuracy, False, reason)
+
+
+def _with_failure(solution: Solution, failure: SolveFailed, n_intervals: int, what: str) -> Solution:
+    """``solution`` with a re-solve that failed after it in its record: a stage (not kept) with the failure's
+    status, iterations and seconds, which its totals include (the work was spent, though nothing came of it)."""
+    stage = Stage("refine", n_intervals, failure.status, failure.iterations, failure.wall_time_s, None, "", what)
+    return replace(
+        solution,
+        iterations=solution.iterations + failure.iterations,
+        wall_time_s=solution.wall_time_s + failure.wall_time_s,
+        stages=(*solution.stages, stage),
+    )
 
 
 def _combined(original: Solution, refined: Solution) -> Solution:

@@ -195,6 +195,23 @@ def test_a_refinement_resolve_that_fails_otherwise_is_not_retried(min_time_minim
         refine_module.resolve_on_layout(sol, sol.mesh, sol.problem)
 
 
+def test_a_second_try_that_fails_too_raises_with_both_tries_work(min_time_minimal, monkeypatch) -> None:
+    import ocp.refine as refine_module
+    from ocp.solution import SolveFailed
+
+    tries = iter([(500, 1.5), (300, 2.0)])
+
+    def solve_on_mesh(problem, options, guess, layout, **kw):
+        iterations, seconds = next(tries)
+        raise SolveFailed("spent", "Maximum_Iterations_Exceeded", iterations, {}, seconds)
+
+    monkeypatch.setattr(refine_module, "solve_on_mesh", solve_on_mesh)
+    sol = min_time_minimal
+    with pytest.raises(SolveFailed) as caught:
+        refine_module.resolve_on_layout(sol, sol.mesh, sol.problem)
+    assert caught.value.iterations == 800 and caught.value.wall_time_s == pytest.approx(3.5)
+
+
 def test_a_failed_timing_solve_keeps_the_maximum_with_a_note(monkeypatch) -> None:
     import problems.max_force as max_force_module
     from ocp.solution import SolveFailed

@@ -104,6 +104,34 @@ def test_a_failed_re_solve_on_the_kink_cuts_is_tried_on_the_equal_split(reduced_
     assert result.rounds[1].n_intervals == 101 and result.rounds[1].iterations >= 500
 
 
+def test_a_failed_narrowing_ends_uncertified_with_its_work_in_the_record(reduced_min_time, monkeypatch):
+    # the reduced min-time refinement's second re-solve narrows the smoothing (above); forced to fail, the
+    # refinement ends with the first re-solve's answer, and its record holds the failed try: the reason names it
+    # with its iterations, a stage that is not kept, and the totals include its iterations and seconds
+    import ocp.refine as refine_module
+
+    real, calls = refine_module.resolve_on_layout, []
+
+    def narrowing_fails(solution, layout, problem, second_try=True):
+        calls.append(layout.n_intervals)
+        if len(calls) == 2:
+            raise SolveFailed("forced", "Maximum_Iterations_Exceeded", 500, {}, 2.5)
+        return real(solution, layout, problem, second_try)
+
+    monkeypatch.setattr(refine_module, "resolve_on_layout", narrowing_fails)
+    result = refine(reduced_min_time)
+    assert not result.certified and len(result.rounds) == 2
+    assert result.reason.endswith(
+        "the re-solve with a 10x narrower smoothing failed: Maximum_Iterations_Exceeded after 500 iterations"
+    )
+    last = result.solution.stages[-1]
+    assert (last.role, last.status, last.iterations, last.kept) == ("refine", "Maximum_Iterations_Exceeded", 500, False)
+    assert last.note == "the re-solve with a 10x narrower smoothing" and last.solve_seconds == 2.5
+    assert sum(st.kept for st in result.solution.stages) == 1
+    assert result.solution.iterations == sum(st.iterations for st in result.solution.stages)
+    assert result.solution.wall_time_s == pytest.approx(sum(st.solve_seconds for st in result.solution.stages))
+
+
 def test_parts_follow_the_schemes_order():
     # order 3: local error ~ h^4, so an error 16 shares over needs h/2 and 100 shares h/3.16 (capped at 4 parts)
     share = 0.25
