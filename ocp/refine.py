@@ -35,7 +35,7 @@ from .mesh import MeshLayout
 from .options import MAX_INTERVALS
 from .problem import OcpProblem
 from .replay import ReplayReport, replay
-from .solution import Solution, SolveFailed, Stage, after
+from .solution import Solution, SolveFailed, after, after_failure
 from .solve import WARM_IPOPT, solve_on_mesh, warm_resolve
 
 HYPEREXTENSION_TOLERANCE = 1e-7
@@ -442,7 +442,7 @@ def refine(
         except SolveFailed as exc:
             if plain is None:
                 reason += f"; {change} failed: {exc.status} after {exc.iterations} iterations"
-                current = _with_failure(current, exc, layout.n_intervals, change)
+                current = after_failure(current, exc, "refine", layout.n_intervals, change)
                 break
             # the kink cuts' mesh did not converge: the equal split's, as without them (its iterations counted)
             try:
@@ -452,8 +452,8 @@ def refine(
                     f"; {change} failed: {exc.status} after {exc.iterations} iterations, on {plain.n_intervals} "
                     f"without the kink cuts: {again.status} after {again.iterations}"
                 )
-                current = _with_failure(current, exc, layout.n_intervals, change)
-                current = _with_failure(current, again, plain.n_intervals, f"{change} without the kink cuts")
+                current = after_failure(current, exc, "refine", layout.n_intervals, change)
+                current = after_failure(current, again, "refine", plain.n_intervals, f"{change} without the kink cuts")
                 break
             resolved = replace(
                 resolved,
@@ -463,18 +463,6 @@ def refine(
         iterations, seconds = resolved.iterations, time.perf_counter() - started
         current = _combined(current, resolved)
     return Refinement(current, tuple(rounds), accuracy, False, reason)
-
-
-def _with_failure(solution: Solution, failure: SolveFailed, n_intervals: int, what: str) -> Solution:
-    """``solution`` with a re-solve that failed after it in its record: a stage (not kept) with the failure's
-    status, iterations and seconds, which its totals include (the work was spent, though nothing came of it)."""
-    stage = Stage("refine", n_intervals, failure.status, failure.iterations, failure.wall_time_s, None, "", what)
-    return replace(
-        solution,
-        iterations=solution.iterations + failure.iterations,
-        wall_time_s=solution.wall_time_s + failure.wall_time_s,
-        stages=(*solution.stages, stage),
-    )
 
 
 def _combined(original: Solution, refined: Solution) -> Solution:

@@ -335,6 +335,22 @@ def after(earlier: Solution, later: Solution, *notes: str) -> Solution:
     )
 
 
+def after_failure(
+    solution: Solution, failure: SolveFailed, role: str, n_intervals: int, what: str, *notes: str
+) -> Solution:
+    """``solution`` with a solve that failed after it in its record: a stage (not kept) with the failure's status,
+    iterations and seconds, which the totals include (the work was spent, though nothing came of it), and
+    ``notes``."""
+    stage = Stage(role, n_intervals, failure.status, failure.iterations, failure.wall_time_s, None, "", what)
+    return replace(
+        solution,
+        iterations=solution.iterations + failure.iterations,
+        wall_time_s=solution.wall_time_s + failure.wall_time_s,
+        stages=(*solution.stages, stage),
+        notes=(*solution.notes, *notes),
+    )
+
+
 def _member_header(archive: zipfile.ZipFile, name: str) -> tuple[zipfile.ZipInfo, tuple[int, ...], np.dtype, int]:
     """The ``.npy`` member ``name``'s zip entry, shape, dtype and header length, read without its data."""
     info = archive.getinfo(f"{name}.npy")

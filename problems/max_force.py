@@ -31,7 +31,7 @@ from ocp.guess import GuessRun
 from ocp.multistart import MultiStartResult, solve_multistart
 from ocp.refine import Accuracy
 from ocp.rest import WithoutRest, initial_rest
-from ocp.solution import Solution, SolveFailed, after
+from ocp.solution import Solution, SolveFailed, after, after_failure
 from ocp.solve import solve
 from ocp.switching import ExactSwitching
 
@@ -213,7 +213,7 @@ def earliest_peak(
             f"the earliest-t_f solve failed ({exc.status} after {exc.iterations} iterations): the maximum's own "
             f"t_f = {solution.t_final:.4f} s is reported, and it is not unique (waiting at rest is free)"
         )
-        return problem, replace(solution, notes=(*solution.notes, failed))
+        return problem, after_failure(solution, exc, "solve", solution.n_intervals, "the earliest-t_f solve", failed)
     note = TIMING_NOTE + (
         f"the earliest t_f at which Ft reaches {1 - EARLIEST_SHARE:g} of the maximum {peak:.1f} N found at "
         f"t_f = {solution.t_final:.4f} s (after {rest:.4f} s at rest); waiting at rest is free, so the maximum's own "

@@ -226,6 +226,8 @@ def test_a_failed_timing_solve_keeps_the_maximum_with_a_note(monkeypatch) -> Non
     timing, kept = earliest_peak(problem, first, _nodes(20))
     assert timing is problem and kept.t_final == first.t_final and kept.objective == first.objective
     assert kept.notes[-1].startswith("timing: the earliest-t_f solve failed (Infeasible_Problem_Detected")
+    assert kept.iterations == first.iterations + 7 and kept.wall_time_s == pytest.approx(first.wall_time_s + 0.1)
+    assert (kept.stages[-1].status, kept.stages[-1].kept) == ("Infeasible_Problem_Detected", False)
 
 
 def test_a_timed_peak_is_titled_by_its_force() -> None:

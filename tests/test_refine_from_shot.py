@@ -64,7 +64,14 @@ def test_a_failed_solve_from_the_shot_refines_the_mesh_answer_with_a_note(monkey
     assert problem is settled and kept.t_final == solution.t_final
     assert kept.notes[-1].startswith("the solve from the exact shot's bang-bang input failed")
     assert "Maximum_Iterations_Exceeded after 500 iterations" in kept.notes[-1]
-    assert kept.iterations == solution.iterations + 500  # the failed solve's iterations counted
+    assert kept.iterations == solution.iterations + 500  # the failed solve's iterations counted, as its stage
+    last = kept.stages[-1]
+    assert (last.status, last.iterations, last.kept, last.note) == (
+        "Maximum_Iterations_Exceeded",
+        500,
+        False,
+        "the solve from the exact shot",
+    )
     # nothing to do: an exact maximum above the mesh's, or a shot that did not converge
     above = replace(answer, objective=3000.0)
     assert cli_solve._from_shot(settled, solution, (above, answer, settled), QUIET, settled, solution) == (

@@ -10,7 +10,7 @@ from ocp import CollocationOptions, OcpProblem, Solution, SolveFailed, solve
 from ocp.exact_start import FROM_SHOT_NOTE, solve_from_shot
 from ocp.multistart import solve_multistart
 from ocp.refine import Accuracy, refine
-from ocp.solution import after
+from ocp.solution import after, after_failure
 from ocp.switching import ExactSwitching, shoot_switches
 
 from ..plots.style import DEGREES_HELP
@@ -263,13 +263,9 @@ def _from_shot(
             f"the solve from the exact shot's bang-bang input failed ({exc.status} after {exc.iterations} "
             "iterations): the mesh's own answer is refined"
         )
-        counted = replace(
-            solution,
-            iterations=solution.iterations + exc.iterations,
-            wall_time_s=solution.wall_time_s + exc.wall_time_s,
-            notes=(*solution.notes, note),
+        return settled, after_failure(
+            solution, exc, "solve", solution.n_intervals, "the solve from the exact shot", note
         )
-        return settled, counted
     note = FROM_SHOT_NOTE + (
         f"the mesh's optimum ({untimed.objective:.1f}) is better than the exact model's ({optimum.objective:.1f}, "
         f"{posed.objective.describe()}), so {shot_problem.description} was solved from the exact bang-bang input, "
