@@ -363,7 +363,7 @@ def test_failed_sweep_point_has_a_status_and_a_message_in_words(monkeypatch, tmp
 def test_sweep_table_prints_failed_points_in_words(monkeypatch, capsys, tmp_path):
     failed_row = {"Bm": 0.0, "success": False, "status": ERROR_STATUS, "message": WORDS, "point_error": True}
     monkeypatch.setattr("problems.cli.studies.run_sweep", lambda *a, **k: [failed_row])
-    monkeypatch.setattr("problems.cli.studies.plot_sweep", lambda *a: None)
+    monkeypatch.setattr("problems.plots.sweeps.plot_sweep", lambda *a: None)
     code, lines, err = _run(capsys, "sweep", "min-time", "--vary", "Bm=0,1", "--out", str(tmp_path))
     assert code == 1
     assert lines[0] == "No point of the sweep converged (0/1 points converged)."

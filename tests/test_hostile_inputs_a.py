@@ -309,7 +309,7 @@ def test_item8_points_failed_outside_the_solver_exit_1(tmp_path, capsys, monkeyp
         return [{"Bm": 0.0, "success": False, "status": "RuntimeError", "message": "boom", "point_error": True}]
 
     monkeypatch.setattr("problems.cli.studies.run_sweep", crashed)
-    monkeypatch.setattr("problems.cli.studies.plot_sweep", lambda *a: None)
+    monkeypatch.setattr("problems.plots.sweeps.plot_sweep", lambda *a: None)
     assert main([*SWEEP, "--vary", "Bm=0:0:1", "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert "1 point(s) failed for a reason that is not the solver, first at Bm=0: failed: boom (RuntimeError)" in err

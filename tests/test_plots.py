@@ -311,8 +311,8 @@ def test_simulate_and_solve_pass_degrees_and_the_title(
         seen["solve"], seen["exact"] = degrees, exact
         return Path(path)
 
-    monkeypatch.setattr("problems.cli.simulate.plot_trajectory", trajectory)
-    monkeypatch.setattr("problems.cli.solution_report.plot_solution", solution)
+    monkeypatch.setattr("problems.plots.trajectories.plot_trajectory", trajectory)
+    monkeypatch.setattr("problems.plots.solutions.plot_solution", solution)
     assert main(["simulate", "--run", "8", "--degrees", "--plot", str(tmp_path / "s.png")]) == 0
     assert seen["simulate"]["degrees"] is True and "thesis run 8" in seen["simulate"]["title"]
     args = ["solve", "min-time", "--model", "minimal", "--nodes", "20", "--quiet", "--plot", str(tmp_path / "m.png")]

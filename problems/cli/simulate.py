@@ -14,7 +14,6 @@ from dynamics.simulate import MAX_EVALUATIONS, MAX_T_FINAL
 
 from ..files import write_columns, write_json
 from ..plots.style import DEGREES_HELP
-from ..plots.trajectories import plot_trajectory, simulation_title
 from ..thesis import ThesisRun, compare, get_run
 from .arguments import (
     MODEL_METAVAR,
@@ -303,6 +302,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     if args.csv:
         print(f"  wrote {write_columns(args.csv, traj.columns())}")
     if args.plot:
+        from ..plots.trajectories import plot_trajectory, simulation_title  # matplotlib only to draw
+
         title = simulation_title(traj, how, run.number if run is not None else None)
         print(f"  wrote {plot_trajectory(traj, args.plot, title=title, degrees=args.plot_degrees)}")
     print(_verdict(run, traj, compared, method))

@@ -18,7 +18,6 @@ from ocp.switching import ExactSwitching
 from ..export import export_solution
 from ..files import write_json
 from ..max_force import TIMING_NOTE
-from ..plots.solutions import plot_solution
 from ..summary import solution_summary
 from .answer import (
     GUARD_NOTE,
@@ -103,6 +102,8 @@ def finish(
     write_solution_files(args, solution, summary, quiet)
     if args.plot:
         exact = _exact_curve(judged, switching, optimum, solution)
+        from ..plots.solutions import plot_solution  # matplotlib is imported only to draw
+
         plot_solution(solution, report, args.plot, degrees=getattr(args, "plot_degrees", False), exact=exact)
         if not quiet:
             print(f"  plot {args.plot}")

@@ -13,9 +13,6 @@ from dynamics import KneeParameters
 from ocp import SCHEMES
 
 from ..files import write_study_json, write_table
-from ..plots.convergence import plot_convergence
-from ..plots.solutions import plot_comparison
-from ..plots.sweeps import plot_sweep
 from ..settings import BoundError
 from ..studies.compare import compare
 from ..studies.convergence import convergence
@@ -317,6 +314,8 @@ def _compare(args: argparse.Namespace) -> int:
     write_study_json(out / "compare.json", {"spec": asdict(spec), "rows": rows})
     written = [out / "compare.csv", out / "compare.json"]
     if sols:
+        from ..plots.solutions import plot_comparison  # matplotlib only to draw
+
         plot_comparison([(m, s) for m, s in sols.items()], out / "compare.png")
         written.append(out / "compare.png")
     _wrote(written)
@@ -344,6 +343,8 @@ def _convergence(args: argparse.Namespace) -> int:
         )
     write_table(out / "convergence.csv", CONVERGENCE_COLUMNS, res["rows"])
     write_study_json(out / "convergence.json", res)
+    from ..plots.convergence import plot_convergence  # matplotlib only to draw
+
     plot_convergence(res, out / "convergence.png", spec)
     _wrote([out / "convergence.csv", out / "convergence.json", out / "convergence.png"])
     return 0
@@ -410,6 +411,8 @@ def _sweep(args: argparse.Namespace) -> int:
     names = [n for n, _ in varies]
     print(sweep_answer(rows, spec.entry.headline, names, _units(spec, names)))
     _print_table(rows, (*names, *SWEEP_SHOWN), _units(spec, names), tuple(names))
+    from ..plots.sweeps import plot_sweep  # matplotlib only to draw
+
     plot_sweep(rows, names, out / "sweep.png", spec.entry.objective_label, spec, model)
     failed = sum(not r.get("success") for r in rows)
     _wrote([out / "sweep.csv", out / "sweep.json", out / "sweep.png"])

@@ -16,7 +16,6 @@ from ..export import FORMATS, export_solution, solution_columns
 from ..files import write_columns
 from ..motion_data import read_motion
 from ..plots.style import DEGREES_HELP
-from ..plots.tracking import plot_tracking
 from ..summary import solution_summary
 from ..track import (
     DEFAULT_EFFORT,
@@ -192,6 +191,8 @@ def _track(args: argparse.Namespace) -> int:
         if not quiet:
             print(f"  wrote {args.csv}")
     if args.plot:
+        from ..plots.tracking import plot_tracking  # matplotlib only to draw
+
         plot_tracking(solution, report, motion.t, motion.phi, args.plot, degrees=args.plot_degrees)
         if not quiet:
             print(f"  plot {args.plot}")

@@ -6,12 +6,14 @@ from __future__ import annotations
 import io
 import os
 from pathlib import Path
-
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING
 
 from ocp.atomic import write_atomic
 
 from .style import DPI
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf", "svg")
 """The figure formats a plot path may end in (``.png``, ``.pdf``, ``.svg``, any case); others are refused, never

@@ -22,7 +22,6 @@ from typing import Any, TextIO
 from dynamics import SimulationFailed, Trajectory, jacobian_function, ode_function, outputs_function
 
 from ..files import write_json
-from ..plots.thesis_figures import thesis_figures
 from .measure import Row, compare, measure
 from .runs import RUNS, ThesisRun, run_thesis
 
@@ -185,6 +184,8 @@ def reproduce(
         del r["row_objects"]
     write_json(out_path / "comparison.json", {"runs": results})
     if figures:
+        from ..plots.thesis_figures import thesis_figures  # matplotlib is imported only to draw
+
         for path in thesis_figures(trajs, out_path):
             print(f"wrote {path}", file=out)
     return results
