@@ -86,6 +86,8 @@ class ProblemEntry:
     headline: Headline
     settle: Callable[[OcpProblem, Solution, CollocationOptions | None], tuple[OcpProblem, Solution]] | None = None
     exact_settle: Callable[[OcpProblem, ExactSwitching], OcpProblem | None] | None = None
+    settle_words: str = "settling"
+    """What ``settle`` does, in the report's time line (``timing solve``)."""
 
     def default_starts(self, variant: str) -> int:
         """The number of starts of a default solve: every one of :attr:`first_guesses`."""
@@ -145,6 +147,7 @@ PROBLEMS: Mapping[str, ProblemEntry] = MappingProxyType(
             ),
             settle=earliest_peak,
             exact_settle=exact_timing,
+            settle_words="timing solve",
         ),
     }
 )

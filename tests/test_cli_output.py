@@ -180,6 +180,28 @@ def test_max_force_explains_graded_levels_and_warns_of_a_dip(max_force_output):
     assert dip_warning(3.5e-4) is None
 
 
+def test_the_report_says_where_the_time_went(max_force_output):
+    # the phases of a max-force peak solve without --refine, in the order they ran: the multi-start, the timing
+    # of its best optimum, then the exact shots (no solve from the shot, no refinement)
+    (line,) = [ln.strip() for ln in max_force_output[1] if ln.strip().startswith("time spent (wall): ")]
+    phases = re.findall(r"([a-z -]+) ([0-9.]+) s", line.removeprefix("time spent (wall): "))
+    assert [name.strip(", ") for name, _ in phases] == ["multi-start", "timing solve", "exact shots"]
+    assert float(phases[0][1]) > 0.0 and all(float(seconds) >= 0.0 for _, seconds in phases)
+    assert line.endswith("; then the replay and this report")
+
+
+def test_phase_clock_adds_up_a_phase_run_twice_and_forgets_one_that_did_nothing():
+    from problems.cli.solve import PhaseClock
+
+    clock = PhaseClock()
+    for name in ("solve", "exact shots", "solve", "refinement"):
+        with clock.phase(name):
+            pass
+    clock.forget("refinement")
+    assert [p["phase"] for p in clock.describe()] == ["solve", "exact shots"]
+    assert all(p["seconds"] >= 0.0 for p in clock.describe())
+
+
 def test_idle_note_only_for_a_wait_at_rest():
     from types import SimpleNamespace
 

@@ -178,6 +178,9 @@ def _body(
         lines.append(f"  phi >= 0 backed off by {solution.phi_backoff:.2e} rad so the replay does not hyperextend")
         lines.append(f"  note: {GUARD_NOTE}")
     lines += [f"  {line}" for line in stage_lines(solution)]
+    if summary.get("phases"):
+        spent = ", ".join(f"{p['phase']} {p['seconds']:.2f} s" for p in summary["phases"])
+        lines.append(f"  time spent (wall): {spent}; then the replay and this report")
     eccentric = eccentric_note(solution, summary["peak_tendon_force"])
     if eccentric and solution.problem.name.startswith("max-force"):
         lines.append(f"  note: {eccentric}")

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from typing import Any
 
@@ -169,39 +172,75 @@ def _solve(args: argparse.Namespace, entry: ProblemEntry, problem: OcpProblem, v
     extra: dict[str, Any] = {"ignored_parameters": names} if names else {}
     multistart = None
     refinement = None
+    clock = PhaseClock()
     try:
         with ipopt_log(args):
             if starts == 1 and not entry.always_multistart:
-                solution = solve(problem, options, entry.first_guesses(variant)[0])
+                with clock.phase("solve"):
+                    solution = solve(problem, options, entry.first_guesses(variant)[0])
             else:
-                multistart = solve_multistart(
-                    problem, options, guesses(entry, variant, starts, args.seed, problem), args.workers
-                )
+                with clock.phase("multi-start"):
+                    multistart = solve_multistart(
+                        problem, options, guesses(entry, variant, starts, args.seed, problem), args.workers
+                    )
                 solution = multistart.best
                 extra = {"multistart": report_multistart(multistart), **extra}
             posed, untimed = problem, solution
             if entry.settle is not None:
-                problem, solution = entry.settle(problem, solution, options)
+                with clock.phase(entry.settle_words):
+                    problem, solution = entry.settle(problem, solution, options)
+                if problem is posed:  # nothing to settle (a max-force variant other than the peak)
+                    clock.forget(entry.settle_words)
             shots = None
             if args.refine and problem is not posed and not args.no_exact_switching:
                 # a settled answer is shot before refinement; a mesh optimum above the exact one is refined from
                 # the exact answer instead
-                shots = _shots(entry, posed, problem, solution)
-                problem, solution = _from_shot(problem, solution, shots, options, posed, untimed)
+                with clock.phase("exact shots"):
+                    shots = _shots(entry, posed, problem, solution)
+                with clock.phase("solve from the exact shot"):
+                    before = solution
+                    problem, solution = _from_shot(problem, solution, shots, options, posed, untimed)
+                if solution is before:  # not triggered
+                    clock.forget("solve from the exact shot")
             if args.refine:
-                refinement = refine(solution, Accuracy(args.accuracy, args.state_accuracy), problem=problem)
+                with clock.phase("refinement"):
+                    refinement = refine(solution, Accuracy(args.accuracy, args.state_accuracy), problem=problem)
                 solution = refinement.solution
     except SolveFailed as exc:
         return failed(exc)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     if shots is None and not args.no_exact_switching:
-        shots = _shots(entry, posed, problem, solution)
+        with clock.phase("exact shots"):
+            shots = _shots(entry, posed, problem, solution)
     optimum, switching, _ = shots if shots is not None else (None, None, None)
     exact = (optimum, posed.objective.describe()) if optimum is not None else None
+    extra = {**extra, "phases": clock.describe()}
     return finish(
         args, solution, extra, multistart=multistart, refinement=refinement, switching=switching, exact_optimum=exact
     )
+
+
+class PhaseClock:
+    """The wall seconds of each phase of a solve, in the order they ran (what a user waited for, and for what)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - started
+
+    def forget(self, name: str) -> None:
+        self.seconds.pop(name, None)
+
+    def describe(self) -> list[dict[str, Any]]:
+        """``[{"phase": words, "seconds": s}, ...]``, as the JSON and the report's time line carry them."""
+        return [{"phase": name, "seconds": seconds} for name, seconds in self.seconds.items()]
 
 
 Shots = tuple[ExactSwitching | None, ExactSwitching | None, OcpProblem]
