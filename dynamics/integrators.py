@@ -229,10 +229,11 @@ def cvodes_piece(
     return _remembered_piece(model, smoothing, *keys, float(ta), float(tb), rtol, atol_scale, max_step, adams)
 
 
-PIECE_MEMORY = 256
+PIECE_MEMORY = 64
 """How many CVODES pieces :func:`cvodes_piece` remembers. A piece is a pure function of its start state, inputs,
 span and tolerances, so a simulation that shares a prefix with a recent one (the shooting's finite differences in
-a later switch time or in ``T``) takes those pieces from memory, bit for bit (docs/decisions.md#piece-memory)."""
+a later switch time or in ``T``) takes those pieces from memory, bit for bit (docs/decisions.md#piece-memory).
+64 find every reuse 256 do on the complete peak's shot (16 miss a quarter), and bound what a long run keeps."""
 
 
 @functools.lru_cache(maxsize=PIECE_MEMORY)
