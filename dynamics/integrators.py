@@ -251,30 +251,10 @@ def _remembered_piece(
     max_step: float,
     adams: bool,
 ) -> Piece:
-    """:func:`cvodes_piece` on its arguments as bytes (hashable, exact), its arrays read-only: shared by every
-    simulation that asks for the same piece."""
+    """CVODES on ``[ta, tb]`` from the state ``x`` with the input affine from ``na`` to ``nb`` (:func:`cvodes_piece`),
+    each array given as its bytes (hashable, exact); the piece's arrays read-only, since every simulation that asks
+    for the same piece shares it."""
     x, pv, na, nb = (np.frombuffer(b, dtype=float) for b in (x_bytes, pv_bytes, na_bytes, nb_bytes))
-    piece = _integrate_piece(model, smoothing, x, pv, na, nb, ta, tb, rtol, atol_scale, max_step, adams)
-    for array in (piece.t, piece.y, piece.u):
-        array.setflags(write=False)
-    return piece
-
-
-def _integrate_piece(
-    model: Model,
-    smoothing: Smoothing | None,
-    x: np.ndarray,
-    pv: np.ndarray,
-    na: np.ndarray,
-    nb: np.ndarray,
-    ta: float,
-    tb: float,
-    rtol: float,
-    atol_scale: float,
-    max_step: float,
-    adams: bool,
-) -> Piece:
-    """CVODES on ``[ta, tb]`` from ``x`` with the input affine from ``na`` to ``nb`` (:func:`cvodes_piece`)."""
     span = tb - ta
     intervals = _grid_intervals(span)
     step = max_step / span if np.isfinite(max_step) else 0.0
@@ -307,6 +287,8 @@ def _integrate_piece(
         "nniters": int(st.get("nniters", 0)),
         "nncfails": int(st.get("nncfails", 0)),
     }
+    for array in (t, y, u):
+        array.setflags(write=False)
     return Piece(t, y, u, HermiteSegment(model, smoothing, t, y, u, pv), counts)
 
 
