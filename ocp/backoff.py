@@ -91,9 +91,7 @@ def guard_hyperextension(solution: Solution, resolve: Resolve) -> Solution:
         except SolveFailed as exc:
             iterations += exc.iterations
             wall += exc.wall_time_s
-            stages.append(
-                Stage("guard", current.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "", why)
-            )
+            stages.append(Stage.failed("guard", current.n_intervals, exc, note=why))
             notes.append(f"the re-solve with {name} >= {delta:.2e} {unit} failed: {exc.status}")
             break
         iterations += resolved.iterations

@@ -82,6 +82,11 @@ class Stage:
     note: str = ""
     kept: bool = False
 
+    @classmethod
+    def failed(cls, role: str, n_intervals: int, failure: SolveFailed, started_from: str = "", note: str = "") -> Stage:
+        """The stage of a solve that raised ``failure``: its status, iterations and seconds, no objective, not kept."""
+        return cls(role, n_intervals, failure.status, failure.iterations, failure.wall_time_s, None, started_from, note)
+
     def describe(self) -> dict[str, Any]:
         return dict(vars(self))
 
@@ -341,7 +346,7 @@ def after_failure(
     """``solution`` with a solve that failed after it in its record: a stage (not kept) with the failure's status,
     iterations and seconds, which the totals include (the work was spent, though nothing came of it), and
     ``notes``."""
-    stage = Stage(role, n_intervals, failure.status, failure.iterations, failure.wall_time_s, None, "", what)
+    stage = Stage.failed(role, n_intervals, failure, note=what)
     return replace(
         solution,
         iterations=solution.iterations + failure.iterations,

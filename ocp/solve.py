@@ -192,17 +192,7 @@ def _solve_loosened_first(problem: OcpProblem, options: CollocationOptions, gues
         tight = warm_resolve(problem, first, role="tighten")
     except SolveFailed as exc:
         what = "the tightened re-solve" if spent else f"the solve with {LOOSENED}"
-        stage = Stage(
-            "tighten" if spent else "solve",
-            options.n_intervals,
-            exc.status,
-            exc.iterations,
-            exc.wall_time_s,
-            None,
-            "",
-            what,
-        )
-        spent.append(stage)
+        spent.append(Stage.failed("tighten" if spent else "solve", options.n_intervals, exc, note=what))
         posed = solve_by_continuation(problem, options, guess)
         failed = sum(st.iterations for st in spent), sum(st.solve_seconds for st in spent)
         return replace(
@@ -333,7 +323,7 @@ def solve_by_continuation(
         try:
             sol = solve_once(problem, opts, start, role=role, **kw)
         except SolveFailed as exc:
-            stages.append(Stage(role, opts.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, ""))
+            stages.append(Stage.failed(role, opts.n_intervals, exc))
             wall[0] += exc.wall_time_s
             if role == "direct":
                 raise  # nothing left to fall back on

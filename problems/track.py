@@ -249,7 +249,7 @@ def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution
     try:
         coarse = solve(problem, coarse_opts, tracking_guess(problem))
     except SolveFailed as exc:
-        failed = Stage("coarse", coarse_opts.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "passive")
+        failed = Stage.failed("coarse", coarse_opts.n_intervals, exc, "passive")
         guess, before = fallback_guess(problem, options)
         if guess is None:
             return _with_stages(solve(problem, direct, tracking_guess(problem)), options, (failed,))
@@ -262,7 +262,7 @@ def solve_tracking(problem: OcpProblem, options: CollocationOptions) -> Solution
         if fine_opts.ipopt.hessian == "limited-memory":
             raise
         # the exact Hessian's fine stage failed: L-BFGS from the same start (the former solver's fine stage)
-        before += (Stage("fine", options.n_intervals, exc.status, exc.iterations, exc.wall_time_s, None, "warm"),)
+        before += (Stage.failed("fine", options.n_intervals, exc, "warm"),)
         lbfgs = replace(fine_opts, ipopt=replace(fine_opts.ipopt, hessian="limited-memory"))
         fine = solve(problem, lbfgs, WarmStart(coarse))
     return _with_stages(fine, options, before, coarse)
