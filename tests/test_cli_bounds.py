@@ -20,7 +20,12 @@ from problems.registry import PROBLEMS
 from problems.settings import BoundError, ProblemSettings, effort_weight, with_effort
 
 MIN_TIME_T = 0.25606911669277016
-"""[s] min-time on the minimal model, default options (39 iterations): unchanged by the new options' defaults."""
+"""[s] min-time on the minimal model, default options (39 iterations): unchanged by the new options' defaults. Bit
+for bit on one CPU; another CPU's linear algebra rounds differently (0.2560691167417997 s on an AMD EPYC, 2e-10
+relative; docs/decisions.md#cpu-dependence), so the bits are compared within one run."""
+
+CPU_SPREAD = 1e-8
+"""Relative: how far a stored mesh optimum may move on another CPU (measured 2e-10 on the minimal model)."""
 
 
 def _solve(tmp_path: Path, *flags: str, problem: str = "min-time", model: str = "minimal") -> tuple[dict, Solution]:
@@ -98,8 +103,15 @@ def test_effort_enters_every_input_and_a_maximum_negated() -> None:
 
 @pytest.mark.slow
 def test_defaults_are_bit_identical(tmp_path: Path) -> None:
+    from ocp import CollocationOptions, IpoptSettings
+    from ocp.solve import solve
+    from problems.min_time import min_time_extension
+
     data, _ = _solve(tmp_path)
-    assert data["final_time"] == MIN_TIME_T and data["iterations"] == 39
+    # the options' defaults change nothing: the same bits as the library's solve without them, in this run
+    plain = solve(min_time_extension("minimal"), CollocationOptions(ipopt=IpoptSettings(print_level=0)))
+    assert data["final_time"] == plain.t_final and data["iterations"] == plain.iterations == 39
+    assert data["final_time"] == pytest.approx(MIN_TIME_T, rel=CPU_SPREAD)
     assert data["bounds"] == {} and data["effort"] == 0.0
     assert data["effort_integral"] == pytest.approx(0.233055, rel=1e-5)  # measured 0.23305472596
 

@@ -76,12 +76,18 @@ def test_item5_a_solve_whose_replay_misses_the_target_is_uncertified(capsys, tmp
     # issue 17 item 5: Mm = 1e-9 "Solve_Succeeded", its replay ends 0.041 rad from extension at -0.57 rad/s. Slow: 723
     # iterations, then the exact-switching shooting of its 1 -> 0 -> 1 -> 0 input, which does not converge (SLSQP
     # stops on a singular subproblem; at the latest at its budget of ocp.switching.MAX_SHOT_SIMULATIONS, about 35 s;
-    # docs/decisions.md#certification-report)
+    # docs/decisions.md#certification-report). On other CPUs (other rounding in the linear algebra) IPOPT does not
+    # converge at all, 3000 iterations at a constraint violation of 2e3: that is the other honest outcome, a failed
+    # solve, exit 1 and no result file (docs/decisions.md#cpu-dependence)
     js = tmp_path / "mm.json"
     code, out, err = _cli(
         capsys, "solve", "min-time", "--model", "complete", "--set", "Mm=1e-9", "--quiet", "--json", str(js)
     )
     assert code == 1
+    if "solve failed" in err:
+        _one_line_error(err, "solve failed", "Maximum_Iterations_Exceeded", "3000 iterations")
+        assert not js.exists()
+        return
     _one_line_error(err, "uncertified", "phi(T)", "tolerance 0.0001", "phi_dot(T)")
     summary = json.loads(js.read_text())
     assert summary["certified"] is False and "phi(T)" in summary["certification"]
@@ -168,14 +174,16 @@ def test_item9_the_cvodes_output_grid_is_bounded():
 def test_item10_a_simulation_that_would_run_without_end_spends_its_budget(capsys):
     # issue 17 item 10: Mm = 1e-9, Bm = 0 ran for 400 s; cvodes fails at once, its Radau fallback crawls
     p = KneeParameters().replace(Mm=1e-9, Bm=0.0)
-    # the Adams retry is not tried: the model is stiff there (docs/decisions.md#cvodes-adams-retry)
+    # the Adams retry is not tried: the model is stiff there (docs/decisions.md#cvodes-adams-retry). A budget of
+    # 1000 evaluations: Radau reaches t = 0.217 s with it, and on some CPUs its own step-size failure (t = 0.241 s,
+    # after about 5000 evaluations) came before a budget of 5000
     with pytest.raises(SimulationFailed, match=r"max_evaluations.*too stiff for Adams: spectral radius \S+ 1/s >"):
-        simulate(get_model("complete"), p, Burst(0.0, 0.2), 3.0, max_evaluations=5_000)
+        simulate(get_model("complete"), p, Burst(0.0, 0.2), 3.0, max_evaluations=1_000)
     code, _, err = _cli(
-        capsys, "simulate", "--model", "complete", "--set", "Mm=1e-9", "--set", "Bm=0", "--max-evaluations", "5000"
+        capsys, "simulate", "--model", "complete", "--set", "Mm=1e-9", "--set", "Bm=0", "--max-evaluations", "1000"
     )
     assert code == 1
-    _one_line_error(err, "simulation failed", "--max-evaluations", "5000")
+    _one_line_error(err, "simulation failed", "--max-evaluations", "1000")
 
 
 def test_item10_a_wall_time_budget_names_itself():

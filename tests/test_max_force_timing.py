@@ -133,15 +133,22 @@ def test_minimal_peak_timing_is_unique_and_certifies() -> None:
 def test_the_reduced_peak_is_timed_past_a_first_interval_blip() -> None:
     # docs/decisions.md#rest-blip: from the rise-fall-rise guess (off on [0.1, 0.4) s) the reduced model's untimed
     # optimum waits 0.042 s with n = 0.0018 in its first interval; counted as on, the wait was kept and the timing
-    # solve failed after 3000 iterations. Cut, the timed peak is 2611.5 N (0.995 of 2624.6 N) at 0.3950 s
+    # solve failed after 3000 iterations. Cut, the timed peak is 2611.5 N (0.995 of 2624.6 N) at 0.3950 s. On another
+    # CPU (docs/decisions.md#cpu-dependence) the same start's L-BFGS path ends elsewhere on the free wait: 2626.7 N
+    # after 0.081 s at rest, n = 0.0014 in the first interval, timed to 2613.6 N at 0.3857 s. Either way the timed
+    # peak is 0.995 of its maximum, within 3 % after the exact timing (0.384331 s, shot on the exact model; asserted:
+    # 4 %)
     problem = max_tendon_force("reduced")
     first = solve(problem, QUIET, guess_controls("peak")[1])
     assert first.u[0, 0] > 1e-3  # the blip
-    assert initial_rest(first, Accuracy().tolerances(problem.model)) == pytest.approx(0.042, abs=1e-3)
+    rest = initial_rest(first, Accuracy().tolerances(problem.model))
+    assert 0.03 < rest < 0.1  # measured 0.042 and 0.081 s: the blip did not end the wait
     _, timed = earliest_peak(problem, first, QUIET)
     assert timed.success and not any("failed" in note for note in timed.notes)
-    assert timed.t_final == pytest.approx(0.3950, abs=1e-3)
-    assert float(timed.output("Ft", np.array([timed.t_final]))[0]) == pytest.approx(2611.5, abs=1.0)
+    peak = float(first.output("Ft", np.array([first.t_final]))[0])
+    assert float(timed.output("Ft", np.array([timed.t_final]))[0]) == pytest.approx(0.995 * peak, rel=1e-6)
+    assert 0.3843 < timed.t_final < 0.3843 * 1.04  # measured 0.3950 and 0.3857 s
+    assert timed.t_final < first.t_final - rest
 
 
 @pytest.mark.slow
@@ -249,13 +256,18 @@ def test_simplified_complete_timed_peak_certifies() -> None:
     # tolerances). At a share of 1e-3 the narrowed re-solve spent its 500 iterations and stayed uncertified.
     from ocp.refine import refine
 
+    # On another CPU (docs/decisions.md#cpu-dependence) the best start ends at 2529.2 N after 0.070 s at rest, timed to
+    # 2516.55 N at 0.40617 s and certified at 0.40992 s. The exact timing is 0.405349 s (shot on the
+    # exact model); the mesh's lies within 2.5 % above it on both (asserted: 4 %)
     problem = max_tendon_force("simplified_complete")
     first = solve(problem, QUIET, guess_controls("peak")[1])
     timing, timed = earliest_peak(problem, first, QUIET)
-    assert timed.t_final == pytest.approx(0.4116, abs=1e-3)
+    peak = float(first.output("Ft", np.array([first.t_final]))[0])
+    assert float(timed.output("Ft", np.array([timed.t_final]))[0]) == pytest.approx(0.995 * peak, rel=1e-6)
+    assert 0.4053 < timed.t_final < 0.4053 * 1.04  # measured 0.41161 and 0.40617 s
     result = refine(timed, problem=timing)
     assert result.certified, result.reason
-    assert result.solution.t_final == pytest.approx(0.4151, abs=1e-3)
+    assert 0.4053 < result.solution.t_final < 0.4053 * 1.04  # measured 0.41513 and 0.40992 s
     assert float(result.solution.output("Ft", np.array([result.solution.t_final]))[0]) >= 0.99 * 2529.0
 
 

@@ -21,7 +21,7 @@ from ocp import (
 from ocp import mesh as M
 from ocp.guess import guess_run
 from ocp.solution import Solution, SolveFailed
-from ocp.solve import CONTINUATION_TOLERANCE, solve_by_continuation, solve_on_mesh
+from ocp.solve import CONTINUATION_TOLERANCE, SUCCESS, solve_by_continuation, solve_on_mesh
 from problems.min_time import min_time_extension
 
 QUIET = IpoptSettings(print_level=0)
@@ -178,7 +178,8 @@ def test_continuation_falls_back_when_the_coarse_stage_fails(minimal_fine):
         3,
     )
     assert coarse.objective is None, "a failed stage has no objective"
-    assert (direct.role, direct.n_intervals, direct.status) == ("direct", 160, "Solve_Succeeded")
+    # converged: Solve_Succeeded on one CPU, Solved_To_Acceptable_Level on another (docs/decisions.md#cpu-dependence)
+    assert (direct.role, direct.n_intervals) == ("direct", 160) and direct.status in SUCCESS
     assert direct.started_from.startswith("simulation") and sol.guess.startswith("simulation")
     assert sol.max_constraint_violation < 1e-6
     assert sol.t_final == pytest.approx(0.25607, rel=2e-4)

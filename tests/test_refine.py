@@ -25,7 +25,7 @@ from problems.min_time import min_time_extension
 
 # The default minimal-model optimum (LGR-3, N = 100; docs/decisions.md and the README's main job): its replay
 # follows the optimiser to 6.8e-5 rad, within the default accuracy.
-T_MINIMAL_N100 = 0.25606911669277016
+T_MINIMAL_N100 = 0.25606911669277016  # 0.2560691167417997 on another CPU (docs/decisions.md#cpu-dependence)
 QUIET = IpoptSettings(print_level=0)
 
 
@@ -197,7 +197,7 @@ def test_an_accurate_solution_is_returned_unchanged():
     result = refine(solution, problem=problem)
     assert result.certified and result.solution is solution and len(result.rounds) == 1
     assert result.rounds[0].replay_error < 1.0  # measured 0.68 (6.8e-5 rad)
-    assert result.solution.t_final == T_MINIMAL_N100
+    assert result.solution.t_final == pytest.approx(T_MINIMAL_N100, rel=1e-8)
 
 
 @pytest.mark.slow
