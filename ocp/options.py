@@ -23,6 +23,10 @@ HESSIANS = ("limited-memory", "exact", "exact-structured")
 """IPOPT's Hessian approximations: L-BFGS (the default), CasADi's exact Hessian, or the same exact Hessian
 assembled point by point (:mod:`ocp.hessian`)."""
 
+LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl", "spral", "wsmp")
+"""IPOPT's names for its linear solvers. CasADi's IPOPT has MUMPS; the others need their libraries (an HSL solver
+without the HSL library fails as ``Invalid_Option``, before IPOPT's first iteration)."""
+
 
 @dataclass(frozen=True)
 class IpoptSettings:
@@ -70,6 +74,10 @@ class IpoptSettings:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"IpoptSettings.{name} must be an integer >= 1, got {value!r}")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(
+                f"IpoptSettings.linear_solver must be one of {', '.join(LINEAR_SOLVERS)}, got {self.linear_solver!r}"
+            )
         if self.mumps_pivot_order not in (0, 2, 3, 4, 5, 6, 7):
             raise ValueError(
                 "IpoptSettings.mumps_pivot_order must be one of 0, 2, 3, 4, 5, 6, 7 (1 is a user-given order), "

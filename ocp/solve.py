@@ -104,7 +104,15 @@ HINTS = {
     "Maximum_CpuTime_Exceeded": "raise the time limit",
     "Error_In_Step_Computation": "the KKT system is singular; try hessian='limited-memory' or another mesh",
     "Invalid_Number_Detected": "the model produced NaN/Inf; check parameters and bounds",
+    "Invalid_Option": (
+        "an IPOPT option is not available in this IPOPT build (IpoptSettings.linear_solver or extra: CasADi's own "
+        "IPOPT has mumps, and the HSL solvers only with the HSL library installed)"
+    ),
 }
+
+BEFORE_ITERATING = frozenset({"Invalid_Option", "Invalid_Problem_Definition", "Not_Enough_Degrees_Of_Freedom"})
+"""IPOPT statuses returned before its first iteration. Its iteration counter then holds no count (measured: 89 and
+-1660697264 on two solves asking for an HSL linear solver that is not installed), so the solve reports 0."""
 
 
 def _violation(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
@@ -441,7 +449,7 @@ def solve_on_mesh(
     wall = time.perf_counter() - t0
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
-    iterations = int(stats.get("iter_count", -1))
+    iterations = 0 if status in BEFORE_ITERATING else int(stats.get("iter_count", -1))
     w = np.asarray(res["x"]).ravel()
     g = np.asarray(res["g"]).ravel()
     violation = max(_violation(g, trans.lbg, trans.ubg), _violation(w, trans.lbx, trans.ubx))

@@ -31,6 +31,7 @@ from ocp import (
     transcribe,
 )
 from ocp.schemes import scheme_from_description
+from ocp.solution import SolveFailed
 from ocp.solve import solve_on_mesh
 from problems.min_time import min_time_extension
 
@@ -222,3 +223,18 @@ def test_sign_conditions_hold_at_the_mesh_nodes():
     assert sol.t_final == pytest.approx(0.248432, rel=5e-5)
     assert ft[::3].min() >= -1e-9 and ft.min() > -1.0
     assert sol.replay_report.min_phi >= 0.0
+
+
+def test_an_option_ipopt_rejects_is_a_failure_of_zero_iterations():
+    # an HSL solver without the HSL library: IPOPT rejects the option before its first iteration, and its iteration
+    # counter then holds no count (measured 89 and -1660697264 before ocp.solve.BEFORE_ITERATING)
+    with pytest.raises(ValueError, match="IpoptSettings.linear_solver must be one of mumps, ma27, .*got 'mumsp'"):
+        IpoptSettings(linear_solver="mumsp")
+    hsl = IpoptSettings(print_level=0, linear_solver="ma27")
+    try:
+        solve(min_time_extension("minimal"), CollocationOptions(n_intervals=10, ipopt=hsl))
+    except SolveFailed as failure:
+        assert (failure.status, failure.iterations) == ("Invalid_Option", 0)
+        assert "after 0 iterations" in str(failure) and "IpoptSettings.linear_solver" in str(failure)
+    else:
+        pytest.skip("the HSL library is installed here: MA27 solves")
