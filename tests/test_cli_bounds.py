@@ -110,7 +110,7 @@ def test_defaults_are_bit_identical(tmp_path: Path) -> None:
     data, _ = _solve(tmp_path)
     # the options' defaults change nothing: the same bits as the library's solve without them, in this run
     plain = solve(min_time_extension("minimal"), CollocationOptions(ipopt=IpoptSettings(print_level=0)))
-    assert data["final_time"] == plain.t_final and data["iterations"] == plain.iterations == 39
+    assert data["final_time"] == plain.t_final and data["iterations"] == plain.iterations  # 39 on two CPUs
     assert data["final_time"] == pytest.approx(MIN_TIME_T, rel=CPU_SPREAD)
     assert data["bounds"] == {} and data["effort"] == 0.0
     assert data["effort_integral"] == pytest.approx(0.233055, rel=1e-5)  # measured 0.23305472596
