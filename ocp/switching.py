@@ -66,10 +66,11 @@ WINDOW_INTERVALS = 3
 values on the intervals beside it, the last one within a few thousandths of the bound (the minimal model's untimed
 max-force optima in a Bm sweep: 0.34, 0.966, 0.998 over three 6.9 ms intervals, 21 ms against 2 % of its 0.58 s)."""
 
-MAX_SHOT_SIMULATIONS = 250
+MAX_SHOT_SIMULATIONS = 500
 """The simulations an SLSQP shooting may spend before it stops unconverged: converged shootings of the max-force
-timing took 112-167, and an unconverged one of a 1 -> 0 -> 1 -> 0 input went on for 1009 (120 s) inside its
-bounds (docs/decisions.md#exact-maximum-lead)."""
+timing took 112-343 (the reduced model's, which ends on ``φ = 0``, 343 on one CPU and under 250 on another), and an
+unconverged one of a 1 -> 0 -> 1 -> 0 input went on for 1009 (120 s) inside its bounds
+(docs/decisions.md#exact-maximum-lead, #shot-budget)."""
 
 FEASIBLE_TERMINAL = 1e-6
 """How far (in its scale) a terminal condition may miss for a simulated point to count as feasible, when an
@@ -229,6 +230,9 @@ class ExactSwitching:
     bound_violations: dict[str, float] = field(default_factory=dict)
     removed: tuple[str, ...] = ()
     """The mesh's arcs this shot goes without, in words (:func:`shoot_reduced`): each ``n = 0 on [a, b] s``."""
+    note: str = ""
+    """What a reader must know about the problem this shot solved, when it is not the one the answer names (the
+    max-force peak timed at the mesh's maximum because its timing at the exact maximum did not converge)."""
 
     @property
     def switch_times(self) -> dict[str, tuple[float, ...]]:
@@ -252,6 +256,7 @@ class ExactSwitching:
             "bound_violations": self.bound_violations,
             "mesh_t_final": self.mesh_t_final,
             "removed_arcs": list(self.removed),
+            "note": self.note,
         }
 
     def control(self, model: Any) -> Inputs:

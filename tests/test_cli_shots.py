@@ -11,6 +11,7 @@ import pytest
 from exact_shots import exact_shot
 
 import problems.cli.solve as cli_solve
+from problems.cli.answer import switching_lines
 from problems.max_force import max_tendon_force
 from problems.registry import PROBLEMS
 
@@ -79,6 +80,10 @@ def test_the_mesh_timing_is_shot_when_the_exact_timing_does_not_converge(shots):
     assert answer.success and answer.simulations == 20 + 30 and answer.seconds == 1.0  # both tries counted
     assert answer.message == "mesh shot (the timing at the mesh's maximum; at the exact maximum: exact shot)"
     assert solved.terminal == {"Ft": 6645.0}  # the mesh's timing, which converged
+    # the report says which problem the answer's shot solved: the mesh's target, not 0.995 of the exact maximum
+    assert answer.note.startswith("this shot solves ") and "did not converge (exact shot)" in answer.note
+    assert answer.describe()["note"] == answer.note
+    assert f"  note: {answer.note}" in switching_lines(answer)
 
 
 def test_when_no_timing_converges_the_exact_one_is_reported_with_every_try_counted(shots):
@@ -87,6 +92,7 @@ def test_when_no_timing_converges_the_exact_one_is_reported_with_every_try_count
     _, answer, solved = cli_solve._shots(PROBLEMS["max-force"], *_problems(), solution=None)
     assert not answer.success and answer.simulations == 50 and answer.seconds == 1.0
     assert answer.message == "exact shot; the timing at the mesh's maximum: mesh shot"
+    assert answer.note == ""  # the answer's shot is of the problem it names (and says it did not converge)
     assert solved.terminal == {"Ft": pytest.approx(0.995 * 6678.6)}
 
 

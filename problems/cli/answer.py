@@ -312,6 +312,7 @@ def switching_lines(switching: ExactSwitching | None) -> list[str]:
     return [
         f"exact switching (bang-bang; shooting on the exact model): {'; '.join(parts)}; T = {switching.t_final:.6f} s "
         f"(mesh {switching.mesh_t_final:.6f} s); terminal miss {miss or 'none'}{status}",
+        *([f"  note: {switching.note}"] if switching.note else []),
         "  note: the mesh can only switch at its nodes; the interval at an intermediate level is its approximation "
         "of a switch inside it, which the shooting places exactly",
     ]

@@ -271,8 +271,18 @@ def _shots(entry: ProblemEntry, posed: OcpProblem, settled: OcpProblem, solution
         if mesh.success
         else (answer, f"{answer.message}; the timing at the mesh's maximum: {mesh.message}", exact)
     )
+    note = (
+        f"this shot solves {settled.description}, the mesh's timing: the shooting of {exact.description} did not "
+        f"converge ({answer.message})"
+        if kept is mesh
+        else ""
+    )
     both = replace(
-        kept, simulations=answer.simulations + mesh.simulations, seconds=answer.seconds + mesh.seconds, message=words
+        kept,
+        simulations=answer.simulations + mesh.simulations,
+        seconds=answer.seconds + mesh.seconds,
+        message=words,
+        note=note,
     )
     return optimum, both, shot
 
