@@ -593,7 +593,7 @@ def _shoot(
     def cost(zs: np.ndarray) -> float:
         traj, T = run(zs)
         if traj is None:
-            return 1e6
+            return FAILED_COST
         value = sign * exact_objective(problem, traj, T) / value_scale
         if value < best["cost"] and feasible(zs):
             best.update(z=np.array(zs, dtype=float), cost=value)
@@ -669,7 +669,9 @@ def _shoot(
                 res.x = best["z"]
                 res.message = f"{res.message}; the best feasible point it simulated is reported"
         if _earliest_form(problem, z0) and run(np.asarray(res.x))[0] is not None:
-            res = _polished(res, problem, run, terminal, path, scale, (lowest_T / scale, highest_T / scale), runs)
+            res = _polished(res, problem, run, terminal, path, scale, (lowest_T / scale, highest_T / scale), runs, cost)
+        elif not problem.terminal and res.success:
+            res = _newton_polished(res, cost, path, (lowest_T / scale, highest_T / scale) if free else None)
     z = np.asarray(res.x) * scale
     traj, T = run(np.asarray(res.x))
     parts, _ = unpack(z)
@@ -736,19 +738,160 @@ simulations), and the max-force timings' polishes took 3-6 steps (docs/decisions
 
 
 def _polished(
-    res: Any, problem: OcpProblem, run: Any, terminal: Any, path: Any, time_scale: float, t_range: Any, runs: list[int]
+    res: Any,
+    problem: OcpProblem,
+    run: Any,
+    terminal: Any,
+    path: Any,
+    time_scale: float,
+    t_range: Any,
+    runs: list[int],
+    cost: Any,
 ) -> Any:
     """SLSQP's timing answer (``res``, converged or where it stopped) polished by :func:`_earliest`: SLSQP ends a
-    few µs of ``T`` from the earliest ``T``, differently from each start. Not on an active path bound or limit state
-    (:data:`POLISH_MARGIN`), where the polish's maximisations did not converge within its budget; SLSQP's answer
+    few µs of ``T`` from the earliest ``T``, differently from each start. On an active path bound or limit state
+    (:data:`POLISH_MARGIN`), where the polish's maximisations did not converge within its budget, a converged answer
+    is polished by :func:`_newton_polished` instead, the bound and the terminal condition held. SLSQP's answer
     stands, with a message saying so, when the polish does not converge."""
     margins = path(np.asarray(res.x))[: 1 + len(_path_bounds(problem))]
     if float(np.min(margins)) <= POLISH_MARGIN:
-        return res
+        return _newton_polished(res, cost, path, t_range, terminal) if res.success else res
     polished = _earliest(problem, run, terminal, path, np.asarray(res.x), time_scale, t_range, runs)
     if polished.success:
         return SimpleNamespace(x=polished.x, success=True, message=f"{res.message}; polished: {polished.message}")
     return SimpleNamespace(x=res.x, success=res.success, message=f"{res.message}; not polished: {polished.message}")
+
+
+FAILED_COST = 1e6
+"""The cost a shooting gives a point it cannot simulate (the objective itself is scaled to about 1)."""
+
+NEWTON_STEP = 1e-4
+"""The central differences of :func:`_newton_polished`, in the switch times and ``T`` over the mesh's ``T`` (about
+40 µs). The simulations' noise (about 1e-10 of the objective) then puts errors of 1e-6 into the gradient and of
+4e-2 into a Hessian of order 1: the step lands within about 1e-5 of the optimum, where the objective is flat to
+1e-10."""
+
+NEWTON_MAX_STEPS = 4
+"""Most Newton steps of :func:`_newton_polished`; it stops earlier when a step moves no unknown by more than
+:data:`NEWTON_TOLERANCE`."""
+
+NEWTON_TOLERANCE = 1e-7
+"""[share of the mesh's ``T``] A Newton step this small ends :func:`_newton_polished`: the optimum is found."""
+
+NEWTON_CURVATURE = 0.1
+"""The least curvature (of the cost along the constraints it holds, over the cost's size) :func:`_newton_polished`
+steps along. Central second differences at :data:`NEWTON_STEP` of values with noise 1e-10 err by about 4e-2 of the
+cost; the complete model's maximum with its wait at rest had 1.2e-3 along the wait, the reduced model's 1.9 at
+least."""
+
+NEWTON_CORRECTIONS = 3
+"""Gauss-Newton corrections after a Newton step of :func:`_newton_polished`, back onto the constraints it holds
+(the reduced model's timing step of 1.2e-4 missed its terminal condition by 3.5e-5 of its scale)."""
+
+NEWTON_LARGEST = 1e-2
+"""[share of the mesh's ``T``] A Newton step larger than this leaves the quadratic model's neighbourhood: the polish
+stops there and SLSQP's answer stands."""
+
+
+def _newton_polished(res: Any, cost: Any, path: Any, t_range: tuple[float, float] | None, terminal: Any = None) -> Any:
+    """SLSQP's converged optimum of a shooting polished by Newton steps on central-difference derivatives, with the
+    ``terminal`` conditions (if any) and the active path constraints held: the max-force maximum's countermovement
+    reaches ``φ = 0``, whose path minimum is then a smooth function of the switches. SLSQP's forward differences at
+    its default step (1.5e-8) see the simulations' noise. It stopped up to 2.6e-3 N of ``Ft`` below the maximum from a
+    start 2 ms off, and the max-force timing's target is 0.995 of that maximum, which moved its ``T`` by 4.6e-6; the
+    reduced model's timing, on ``φ = 0``, stopped 2.3e-5 s late. A step is kept only when it lowers the cost and
+    keeps every constraint (a terminal condition within :data:`EARLIEST_MISS`, an active path constraint within
+    :data:`ACTIVE_BOUND_ROUNDING`, the others above :data:`POLISH_MARGIN`); the answer is SLSQP's otherwise."""
+    z = np.asarray(res.x, dtype=float)
+    n, h = z.size, NEWTON_STEP
+    if t_range is not None and not t_range[0] + 2 * h < z[-1] < t_range[1] - 2 * h:
+        return res
+    if np.any(z - 2 * h <= 0.0):
+        return res
+    margins = np.asarray(path(z), dtype=float)
+    active = margins <= POLISH_MARGIN
+    equalities = 0 if terminal is None else len(np.atleast_1d(terminal(z)))
+    if np.any(margins < -ACTIVE_BOUND_ROUNDING) or int(np.sum(active)) + equalities >= n:
+        return res  # infeasible, or held at a vertex: nothing to move
+
+    def held(x: np.ndarray) -> np.ndarray:
+        """The constraints held as equalities: the terminal conditions, then the active path constraints."""
+        parts = [np.atleast_1d(np.asarray(terminal(x), dtype=float))] if terminal is not None else []
+        return np.concatenate([*parts, np.asarray(path(x), dtype=float)[active]])
+
+    def derivatives(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Cost, gradient, Hessian; the active constraints' values, gradients and Hessians (central differences)."""
+        eye = np.eye(n) * h
+        points = {(0, 0, 0, 0): x}
+        for i in range(n):
+            points[i, 1, i, 0] = x + eye[i]
+            points[i, -1, i, 0] = x - eye[i]
+            for j in range(i + 1, n):
+                for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                    points[i, si, j, sj] = x + si * eye[i] + sj * eye[j]
+        f = {k: float(cost(v)) for k, v in points.items()}
+        if max(f.values()) >= FAILED_COST:  # a stencil point could not be simulated: no derivatives here
+            return None
+        g = {k: held(v) for k, v in points.items()}
+
+        def second(values: dict) -> tuple[Any, Any]:
+            grad = np.array([(values[i, 1, i, 0] - values[i, -1, i, 0]) / (2 * h) for i in range(n)])
+            hess = np.zeros((n, n) + np.shape(values[0, 0, 0, 0]))
+            for i in range(n):
+                hess[i, i] = (values[i, 1, i, 0] - 2 * values[0, 0, 0, 0] + values[i, -1, i, 0]) / h**2
+                for j in range(i + 1, n):
+                    c = values[i, 1, j, 1] - values[i, 1, j, -1] - values[i, -1, j, 1] + values[i, -1, j, -1]
+                    hess[i, j] = hess[j, i] = c / (4 * h**2)
+            return grad, hess
+
+        fg, fh = second(f)
+        gg, gh = second(g)
+        return f[0, 0, 0, 0], fg, fh, g[0, 0, 0, 0], gg.reshape(n, -1), gh.reshape(n, n, -1)
+
+    start = f0 = float(cost(z))
+    steps = 0
+    for _ in range(NEWTON_MAX_STEPS):
+        d = derivatives(z)
+        if d is None:
+            break
+        f0, grad, hess, g0, jac, ghess = d
+        m = jac.shape[1]
+        lam = np.linalg.lstsq(jac, grad, rcond=None)[0] if m else np.zeros(0)  # ∇f = J λ at a KKT point
+        lagrangian = hess - np.tensordot(ghess, lam, axes=([2], [0])) if m else hess
+        kkt = np.block([[lagrangian, jac], [jac.T, np.zeros((m, m))]])
+        try:
+            solved = np.linalg.solve(kkt, np.concatenate([-grad, -g0]))
+        except np.linalg.LinAlgError:
+            break
+        step = solved[:n]
+        basis = np.linalg.svd(jac.T)[2][m:].T if m else np.eye(n)  # the directions along the active constraints
+        curvatures = np.linalg.eigvalsh(basis.T @ lagrangian @ basis)
+        if float(np.min(curvatures)) <= NEWTON_CURVATURE * abs(f0):
+            break  # not a minimum along them, or a direction as flat as the noise (a wait at rest): no Newton step
+        if float(np.max(np.abs(step))) > NEWTON_LARGEST:
+            break
+        trial = z + step
+        for _ in range(NEWTON_CORRECTIONS):  # back onto the held constraints along their gradients (Gauss-Newton)
+            miss = held(trial)
+            if m == 0 or float(np.max(np.abs(miss))) <= ACTIVE_BOUND_ROUNDING:
+                break
+            trial = trial - jac @ np.linalg.solve(jac.T @ jac, miss)
+        after = np.asarray(path(trial), dtype=float)
+        if np.any(after[active] < -ACTIVE_BOUND_ROUNDING) or np.any(after[~active] <= POLISH_MARGIN):
+            break
+        if terminal is not None and float(np.max(np.abs(terminal(trial)))) > EARLIEST_MISS:
+            break
+        f1 = float(cost(trial))
+        if not f1 < f0:
+            break
+        z, f0, steps = trial, f1, steps + 1
+        if float(np.max(np.abs(step))) < NEWTON_TOLERANCE:
+            break
+    if steps == 0:
+        return res
+    return SimpleNamespace(
+        x=z, success=True, message=f"{res.message}; polished by {steps} Newton steps (cost {start:.12g} -> {f0:.12g})"
+    )
 
 
 def _earliest_form(problem: OcpProblem, z0: np.ndarray) -> bool:
