@@ -356,6 +356,13 @@ def shoot_switches(
         # the arcs and switch times are the exact optimum's own (it went without some of the mesh's): the mesh's
         # final time would be the only difference, and the farther start (docs/decisions.md#arc-reduction)
         starts = [("the exact optimum's switching", structure, fallback.inputs, fallback.t_final)]
+        mesh = bang_bang_structure(solution)
+        wait = _leading_off(mesh, input_bounds(problem)[0]) if mesh is not None and problem.free_time else 0.0
+        cut = tuple(_without_wait(b, wait) for b in mesh) if wait > 0.0 else None
+        if cut is not None and [b.values for b in cut] == [b.values for b in structure]:
+            # the optimum went without the mesh's wait at rest only: the mesh's own switching, the wait cut, is
+            # the nearer start (the complete peak's timing: 270 against 536 simulations)
+            starts.insert(0, ("the mesh's switching without its initial wait", structure, cut, solution.t_final - wait))
     elif fallback is not None:
         starts.append(("the exact optimum's switching", structure, fallback.inputs, fallback.t_final))
     rest = _leading_off(structure, input_bounds(problem)[0])
@@ -399,6 +406,12 @@ def _arc_words(b: BangBang, k: int, T: float) -> str:
     return f"{b.name} = {b.values[k]:g} on [{edges[k]:.4g}, {edges[k + 1]:.4g}] s"
 
 
+REDUCTION_GAP = 0.1
+"""A start without an arc is shot only when its objective is within this share of the shot's: from further below,
+SLSQP climbs to another local optimum (the complete peak's 3-arc maximum of 2523.7 N without its off arc started at
+581 N, and its shot took 64 simulations and 28 s, CVODES failing under the sustained activation)."""
+
+
 def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching) -> ExactSwitching:
     """``shot``, or a better converged shot of the same problem without one of its interior arcs (``shot`` converged
     or stopped with a finite objective: SLSQP stops when two switches meet, "Inequality constraints incompatible").
@@ -407,13 +420,18 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
     max-force peak: the mesh's early ``n = 0`` arc of 70 ms, at which SLSQP stopped although the objective rises as
     the arc shrinks to nothing). Each interior arc is dropped in turn, every later switch and a free final time
     moved earlier by its length (the motion after it starts that much earlier), and the start is simulated once;
-    the most promising (best objective there; path bounds and terminal conditions are left to the shot) is shot,
-    and replaces ``shot`` if it converges to a better objective, which is then reduced again the same way. Only one
-    shot per reduction: the others cost up to 18 s each on the complete model for nothing
-    (docs/decisions.md#arc-reduction). The simulations and seconds are those of everything tried."""
+    the most promising (best objective there, within :data:`REDUCTION_GAP` of the shot's; path bounds and terminal
+    conditions are left to the shot) is shot,
+    and replaces ``shot`` if it converges to a better objective, which is then reduced again the same way. With a
+    free final time, a wait at rest (every input at its lower bound from ``t = 0``) is dropped the same way: the
+    hanging rest is an equilibrium to 4e-5 N of ``Ft``, so the wait only costs the tie-break, and its switch is a
+    direction SLSQP cannot see (docs/decisions.md#newton-polish). Only one shot per reduction: the others cost up to
+    18 s each on the complete model for nothing (docs/decisions.md#arc-reduction). The simulations and seconds are
+    those of everything tried."""
     if not math.isfinite(shot.objective):
         return shot
     best, simulations, seconds = shot, shot.simulations, shot.seconds
+    lows = input_bounds(problem)[0]
     while True:
         started = time.perf_counter()
         ranked = []
@@ -422,17 +440,25 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
                 arcs, T, value, simulated = _reduced_start(problem, best, b, k)
                 simulations += int(simulated)
                 if math.isfinite(value):
-                    ranked.append((value, b, k, arcs, T))
+                    ranked.append((value, _arc_words(b, k, best.t_final), arcs, T))
+        wait = _leading_off(best.inputs, lows) if problem.free_time else 0.0
+        if wait > 0.0:
+            arcs = tuple(_without_wait(c, wait) for c in best.inputs)
+            value = _start_value(problem, arcs, best.t_final - wait)
+            simulations += 1
+            if math.isfinite(value):
+                ranked.append((value, f"wait at rest on [0, {wait:.4g}] s", arcs, best.t_final - wait))
         seconds += time.perf_counter() - started
+        sense = -1.0 if problem.objective.maximize else 1.0
+        ranked = [r for r in ranked if sense * (r[0] - best.objective) <= REDUCTION_GAP * abs(best.objective)]
         if not ranked:
             break
-        sense = -1.0 if problem.objective.maximize else 1.0
-        _, b, k, arcs, T = min(ranked, key=lambda r: sense * r[0])
+        _, words, arcs, T = min(ranked, key=lambda r: sense * r[0])
         trial = _shoot(solution, problem, arcs, arcs, T)
         simulations, seconds = simulations + trial.simulations, seconds + trial.seconds
         if not (trial.success and problem.objective.better(trial.objective, best.objective)):
             break
-        best = replace(trial, mesh_switches=shot.mesh_switches, removed=(*best.removed, _arc_words(b, k, best.t_final)))
+        best = replace(trial, mesh_switches=shot.mesh_switches, removed=(*best.removed, words))
     if best is shot:
         return replace(shot, simulations=simulations, seconds=seconds)
     words = f"without the mesh's {', '.join(best.removed)}: objective {shot.objective:.7g} -> {best.objective:.7g}"
@@ -455,14 +481,21 @@ def _reduced_start(
 
     arcs = tuple(moved(c) for c in shot.inputs)
     T = shot.t_final - shift
+    if not _in_order([np.array(c.switches) for c in arcs], T):
+        return arcs, T, math.nan, False
+    return arcs, T, _start_value(problem, arcs, T), True
+
+
+def _start_value(problem: OcpProblem, arcs: tuple[BangBang, ...], T: float) -> float:
+    """The exact model's objective under ``arcs`` up to ``T`` (``nan`` when it cannot be simulated)."""
     switches = [np.array(c.switches) for c in arcs]
     if not _in_order(switches, T):
-        return arcs, T, math.nan, False
+        return math.nan
     try:
         traj = _simulate_arcs(problem, arcs, switches, T)
     except (SimulationFailed, ValueError):
-        return arcs, T, math.nan, True
-    return arcs, T, exact_objective(problem, traj, T), True
+        return math.nan
+    return exact_objective(problem, traj, T)
 
 
 def _arcs_words(b: BangBang) -> str:

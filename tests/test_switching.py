@@ -3,14 +3,21 @@ times are found by shooting on the exact model."""
 
 from __future__ import annotations
 
+import sys
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from exact_shots import TIMED_PEAK as SHOT_BASE
 
 from ocp import CollocationOptions, IpoptSettings, solve
 from ocp.switching import BangBang, _one_input, bang_bang_structure, shoot_switches, without_arc
+from problems.max_force import max_tendon_force
 from problems.min_time import min_time_extension
+
+switching = sys.modules["ocp.switching"]
+PEAK_PROBLEM = max_tendon_force("minimal")
 
 
 def _mesh(u: list[float], h: float = 0.001) -> SimpleNamespace:
@@ -294,6 +301,41 @@ def test_an_arc_the_exact_model_does_better_without_is_removed(minimal_peak, off
     assert f"without the mesh's {reduced.removed[0]}" in reduced.message
     assert reduced.simulations > kept.simulations  # every shot and start counted
     assert reduced.mesh_switches == kept.mesh_switches
+
+
+@pytest.mark.slow
+def test_a_wait_at_rest_is_dropped_and_the_maximum_polished(minimal_peak):
+    # the minimal model's exact maximum after a wait of 10 ms at rest (n = 0 -> 1 -> 0 -> 1): the wait costs the
+    # tie-break only (1 N/s * 10 ms), so the maximum goes without it, at the known Ft and 0.01 better in objective;
+    # polished by Newton steps, Ft agrees with the maximum shot without the wait to 1e-5 N (SLSQP alone: 6e-6 N
+    # between starts here, 2.6e-3 N on the reduced model; docs/decisions.md#newton-polish)
+    best, untimed = minimal_peak
+    (b,) = _with_early_off(best, (0.02, 0.05))
+    direct = shoot_switches(best, untimed, structure=(BangBang("n", (1.0, 0.0, 1.0), b.switches[2:]),), reduce=True)
+    assert direct.success, direct.message
+    s1, s2 = direct.inputs[0].switches
+    waiting = (BangBang("n", (0.0, 1.0, 0.0, 1.0), (0.01, s1 + 0.01, s2 + 0.01)),)
+    kept = switching._shoot(best, untimed, waiting, waiting, direct.t_final + 0.01)
+    assert np.isfinite(kept.objective) and kept.inputs[0].switches[0] > 1e-3  # SLSQP keeps a wait
+    dropped = switching.shoot_reduced(best, untimed, kept)
+    assert dropped.success, dropped.message
+    assert len(dropped.removed) == 1 and dropped.removed[0].startswith("wait at rest on [0, ")  # where SLSQP left it
+    assert dropped.inputs[0].values == (1.0, 0.0, 1.0)
+    assert dropped.objective > kept.objective
+    assert dropped.finals["Ft"] == pytest.approx(direct.finals["Ft"], abs=1e-5)
+    assert dropped.finals["Ft"] == pytest.approx(5482.0075, abs=1e-3)
+
+
+def test_a_reduction_far_below_the_shot_is_not_shot(monkeypatch):
+    # the complete peak's 3-arc maximum (2523.7 N) without its off arc started at 581 N: its shot took 28 s for
+    # nothing (ocp.switching.REDUCTION_GAP); a start within 10 % is shot
+    shots = []
+    monkeypatch.setattr(switching, "_shoot", lambda *a, **k: shots.append(a[2]) or replace(SHOT_BASE, success=False))
+    for value, expected in ((581.0, 0), (2400.0, 1)):
+        monkeypatch.setattr(switching, "_start_value", lambda *a, v=value: v)
+        shots.clear()
+        switching.shoot_reduced(None, PEAK_PROBLEM, replace(SHOT_BASE, objective=2523.7))
+        assert len(shots) == expected, value
 
 
 @pytest.mark.slow
