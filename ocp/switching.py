@@ -66,6 +66,11 @@ WINDOW_INTERVALS = 3
 values on the intervals beside it, the last one within a few thousandths of the bound (the minimal model's untimed
 max-force optima in a Bm sweep: 0.34, 0.966, 0.998 over three 6.9 ms intervals, 21 ms against 2 % of its 0.58 s)."""
 
+POLISHED_SHOT_SIMULATIONS = 250
+"""The simulations SLSQP may spend on a timing shot off its bounds, which :func:`_earliest` then finishes from where
+SLSQP stopped. With the budget of 500 the simplified complete model's timing spent 431 on SLSQP alone, against 208;
+on an active bound SLSQP must converge for :func:`_newton_polished`, and keeps the full budget."""
+
 MAX_SHOT_SIMULATIONS = 500
 """The simulations an SLSQP shooting may spend before it stops unconverged: converged shootings of the max-force
 timing took 112-343 (the reduced model's, which ends on ``φ = 0``, 343 on one CPU and under 250 on another), and an
@@ -678,9 +683,13 @@ def _shoot(
         if problem.terminal:
             constraints.append({"type": "eq", "fun": terminal})
 
-        def spent(_: Any) -> None:
+        polish = _earliest_form(problem, z0)
+
+        def spent(zs: Any) -> None:
             if runs[0] >= MAX_SHOT_SIMULATIONS:
                 raise StopIteration  # SciPy returns the current iterate, unconverged
+            if polish and runs[0] >= POLISHED_SHOT_SIMULATIONS and _inactive(path(np.asarray(zs)), problem):
+                raise StopIteration  # _earliest finishes a timing off its bounds from where SLSQP is
 
         res = minimize(
             cost,
@@ -692,7 +701,7 @@ def _shoot(
             options={"ftol": 1e-10, "maxiter": 100},
             callback=spent,
         )
-        if runs[0] >= MAX_SHOT_SIMULATIONS and not res.success:
+        if runs[0] >= (POLISHED_SHOT_SIMULATIONS if polish else MAX_SHOT_SIMULATIONS) and not res.success:
             res.message = f"stopped after {runs[0]} simulations, its budget, before converging"
         if not res.success:
             # an unconverged SLSQP ends where it stopped, which may be worse than a point it simulated on the way:
@@ -786,8 +795,7 @@ def _polished(
     (:data:`POLISH_MARGIN`), where the polish's maximisations did not converge within its budget, a converged answer
     is polished by :func:`_newton_polished` instead, the bound and the terminal condition held. SLSQP's answer
     stands, with a message saying so, when the polish does not converge."""
-    margins = path(np.asarray(res.x))[: 1 + len(_path_bounds(problem))]
-    if float(np.min(margins)) <= POLISH_MARGIN:
+    if not _inactive(path(np.asarray(res.x)), problem):
         return _newton_polished(res, cost, path, t_range, terminal) if res.success else res
     polished = _earliest(problem, run, terminal, path, np.asarray(res.x), time_scale, t_range, runs)
     if polished.success:
@@ -925,6 +933,11 @@ def _newton_polished(res: Any, cost: Any, path: Any, t_range: tuple[float, float
     return SimpleNamespace(
         x=z, success=True, message=f"{res.message}; polished by {steps} Newton steps (cost {start:.12g} -> {f0:.12g})"
     )
+
+
+def _inactive(margins: np.ndarray, problem: OcpProblem) -> bool:
+    """Whether the limit state and every path bound keep :data:`POLISH_MARGIN` (``margins``: a shooting's path)."""
+    return float(np.min(margins[: 1 + len(_path_bounds(problem))])) > POLISH_MARGIN
 
 
 def _earliest_form(problem: OcpProblem, z0: np.ndarray) -> bool:
