@@ -234,7 +234,8 @@ class ExactSwitching:
     peaks: dict[str, float] = field(default_factory=dict)
     bound_violations: dict[str, float] = field(default_factory=dict)
     removed: tuple[str, ...] = ()
-    """The mesh's arcs this shot goes without, in words (:func:`shoot_reduced`): each ``n = 0 on [a, b] s``."""
+    """The mesh's arcs this shot goes without, in words (:func:`shoot_reduced`): each ``n = 0 on [a, b] s``, or
+    ``wait at rest on [0, w] s``."""
     note: str = ""
     """What a reader must know about the problem this shot solved, when it is not the one the answer names (the
     max-force peak timed at the mesh's maximum because its timing at the exact maximum did not converge)."""
@@ -366,7 +367,7 @@ def shoot_switches(
         cut = tuple(_without_wait(b, wait) for b in mesh) if wait > 0.0 else None
         if cut is not None and [b.values for b in cut] == [b.values for b in structure]:
             # the optimum went without the mesh's wait at rest only: the mesh's own switching, the wait cut, is
-            # the nearer start (the complete peak's timing: 270 against 536 simulations)
+            # the nearer start (the complete peak's timing: 229 against 536 simulations)
             starts.insert(0, ("the mesh's switching without its initial wait", structure, cut, solution.t_final - wait))
     elif fallback is not None:
         starts.append(("the exact optimum's switching", structure, fallback.inputs, fallback.t_final))
@@ -426,8 +427,8 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
     the arc shrinks to nothing). Each interior arc is dropped in turn, every later switch and a free final time
     moved earlier by its length (the motion after it starts that much earlier), and the start is simulated once;
     the most promising (best objective there, within :data:`REDUCTION_GAP` of the shot's; path bounds and terminal
-    conditions are left to the shot) is shot,
-    and replaces ``shot`` if it converges to a better objective, which is then reduced again the same way. With a
+    conditions are left to the shot) is shot, and replaces ``shot`` if it converges to a better objective, which is
+    then reduced again the same way. With a
     free final time, a wait at rest (every input at its lower bound from ``t = 0``) is dropped the same way: the
     hanging rest is an equilibrium to 4e-5 N of ``Ft``, so the wait only costs the tie-break, and its switch is a
     direction SLSQP cannot see (docs/decisions.md#newton-polish). Only one shot per reduction: the others cost up to
