@@ -45,9 +45,15 @@ def test_the_simplified_complete_timing_is_the_same_from_two_starts() -> None:
 
 
 @pytest.mark.slow
-def test_a_timing_on_the_limit_state_is_not_polished() -> None:
-    # the reduced model's timing ends on phi = 0 (1.6e-11 rad), where the polish did not converge in 400 simulations
-    shot = _timing_shot("reduced", 2621.530063085296, (0.22094983961646567, 0.3618558011294939), 0.38433104)
-    assert shot.success and "polished" not in shot.message
-    assert shot.t_final == pytest.approx(0.3843310, abs=1e-6)
-    assert abs(shot.min_limit_state) < 1e-7
+def test_a_timing_on_the_limit_state_is_polished_by_newton_steps() -> None:
+    # the reduced model's timing ends on phi = 0 (1.6e-11 rad), where the earliest-T polish did not converge in 400
+    # simulations; it is polished by Newton steps with phi = 0 and Ft(T) held (docs/decisions.md#newton-polish), to
+    # the same T from its own answer and from switches 1 ms off (SLSQP alone: 2.3e-5 s apart between starts)
+    near = _timing_shot("reduced", 2621.530063085296, (0.22094983961646567, 0.3618558011294939), 0.38433104)
+    far = _timing_shot("reduced", 2621.530063085296, (0.22194983961646567, 0.3628558011294939), 0.38533104)
+    for shot in (near, far):
+        assert shot.success and "polished: the earliest T" not in shot.message
+        assert abs(shot.min_limit_state) < 1e-7 and abs(shot.terminal_miss["Ft"]) < 1e-3
+    assert "Newton steps" in near.message or "Newton steps" in far.message
+    assert near.t_final == pytest.approx(0.3843310, abs=1e-6)
+    assert abs(near.t_final - far.t_final) < 1e-8  # s
