@@ -363,18 +363,15 @@ def shoot_switches(
         # final time would be the only difference, and the farther start (docs/decisions.md#arc-reduction)
         starts = [("the exact optimum's switching", structure, fallback.inputs, fallback.t_final)]
         mesh = bang_bang_structure(solution)
-        wait = _leading_off(mesh, input_bounds(problem)[0]) if mesh is not None and problem.free_time else 0.0
-        cut = tuple(_without_wait(b, wait) for b in mesh) if wait > 0.0 else None
-        if cut is not None and [b.values for b in cut] == [b.values for b in structure]:
+        cut, wait = _cut_rest(problem, mesh) if mesh is not None else (mesh, 0.0)
+        if wait > 0.0 and [b.values for b in cut] == [b.values for b in structure]:
             # the optimum went without the mesh's wait at rest only: the mesh's own switching, the wait cut, is
             # the nearer start (the complete peak's timing: 229 against 536 simulations)
             starts.insert(0, ("the mesh's switching without its initial wait", structure, cut, solution.t_final - wait))
     elif fallback is not None:
         starts.append(("the exact optimum's switching", structure, fallback.inputs, fallback.t_final))
-    rest = _leading_off(structure, input_bounds(problem)[0])
-    if problem.free_time and rest > 0.0:
-        # the arcs that end at the wait's end are gone, the others start `rest` earlier
-        cut = tuple(_without_wait(b, rest) for b in structure)
+    cut, rest = _cut_rest(problem, structure)
+    if rest > 0.0:
         starts.append(("the mesh's switching without its initial wait", cut, cut, solution.t_final - rest))
     shots: list[ExactSwitching] = []
     for _, arcs, first, t_start in starts:
@@ -428,16 +425,14 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
     moved earlier by its length (the motion after it starts that much earlier), and the start is simulated once;
     the most promising (best objective there, within :data:`REDUCTION_GAP` of the shot's; path bounds and terminal
     conditions are left to the shot) is shot, and replaces ``shot`` if it converges to a better objective, which is
-    then reduced again the same way. With a
-    free final time, a wait at rest (every input at its lower bound from ``t = 0``) is dropped the same way: the
-    hanging rest is an equilibrium to 4e-5 N of ``Ft``, so the wait only costs the tie-break, and its switch is a
-    direction SLSQP cannot see (docs/decisions.md#newton-polish). Only one shot per reduction: the others cost up to
-    18 s each on the complete model for nothing (docs/decisions.md#arc-reduction). The simulations and seconds are
-    those of everything tried."""
+    then reduced again the same way. With a free final time, a wait at rest (every input at its lower bound from
+    ``t = 0``) is dropped the same way: the hanging rest is an equilibrium to 4e-5 N of ``Ft``, so the wait only
+    costs the tie-break, and its switch is a direction SLSQP cannot see (docs/decisions.md#newton-polish). Only one
+    shot per reduction: the others cost up to 18 s each on the complete model for nothing
+    (docs/decisions.md#arc-reduction). The simulations and seconds are those of everything tried."""
     if not math.isfinite(shot.objective):
         return shot
     best, simulations, seconds = shot, shot.simulations, shot.seconds
-    lows = input_bounds(problem)[0]
     while True:
         started = time.perf_counter()
         ranked = []
@@ -447,9 +442,8 @@ def shoot_reduced(solution: Solution, problem: OcpProblem, shot: ExactSwitching)
                 simulations += int(simulated)
                 if math.isfinite(value):
                     ranked.append((value, _arc_words(b, k, best.t_final), arcs, T))
-        wait = _leading_off(best.inputs, lows) if problem.free_time else 0.0
+        arcs, wait = _cut_rest(problem, best.inputs)
         if wait > 0.0:
-            arcs = tuple(_without_wait(c, wait) for c in best.inputs)
             value = _start_value(problem, arcs, best.t_final - wait)
             simulations += 1
             if math.isfinite(value):
@@ -558,6 +552,16 @@ def _without_wait(arcs: BangBang, rest: float) -> BangBang:
     if arcs.switches and arcs.switches[0] <= rest:
         return BangBang(arcs.name, arcs.values[1:], tuple(t - rest for t in arcs.switches[1:]))
     return BangBang(arcs.name, arcs.values, tuple(t - rest for t in arcs.switches))
+
+
+def _cut_rest(problem: OcpProblem, structure: tuple[BangBang, ...]) -> tuple[tuple[BangBang, ...], float]:
+    """``structure`` without its wait at rest and the wait [s]: with a free final time, the arcs that end where every
+    input leaves its lower bound dropped, the others moved that much earlier; ``structure`` and 0 when there is
+    no wait or the final time is fixed."""
+    wait = _leading_off(structure, input_bounds(problem)[0]) if problem.free_time else 0.0
+    if wait <= 0.0:
+        return structure, 0.0
+    return tuple(_without_wait(b, wait) for b in structure), wait
 
 
 def _leading_off(structure: tuple[BangBang, ...], lows: np.ndarray) -> float:
@@ -711,7 +715,7 @@ def _shoot(
             if best["z"] is not None and best["cost"] < cost(np.asarray(res.x)):
                 res.x = best["z"]
                 res.message = f"{res.message}; the best feasible point it simulated is reported"
-        if _earliest_form(problem, z0) and run(np.asarray(res.x))[0] is not None:
+        if polish and run(np.asarray(res.x))[0] is not None:
             res = _polished(res, problem, run, terminal, path, scale, (lowest_T / scale, highest_T / scale), runs, cost)
         elif not problem.terminal and res.success:
             res = _newton_polished(res, cost, path, (lowest_T / scale, highest_T / scale) if free else None)
