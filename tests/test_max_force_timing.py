@@ -296,7 +296,7 @@ def test_the_cli_reports_the_exact_maximum_of_the_problem_as_posed(tmp_path, cap
     # reaches 0.995 of 5482.007 N, shot from the exact optimum's switching, so before its t_f
     timed = record["switching"]
     assert timed["success"] and timed["misses"] == [] and record["certified_by"] == "replay"
-    # within the timing polish's stop, 1e-7 of Ft's scale (ocp.switching.EARLIEST_MISS)
+    # within the timing polish's stop, 1e-7 of Ft's scale (ocp.shot_polish.EARLIEST_MISS)
     assert timed["finals"]["Ft"] == pytest.approx(0.995 * optimum["finals"]["Ft"], abs=1.1e-4)
     assert timed["t_final"] < optimum["t_final"]
     assert printed.splitlines()[0].endswith(f"T = {timed['t_final']:.4f} s, Ft(T) = 5454.6 N.")

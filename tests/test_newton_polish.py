@@ -1,4 +1,4 @@
-"""The Newton polish of a converged shooting (ocp.switching._newton_polished): on smooth functions with the
+"""The Newton polish of a converged shooting (ocp.shot_polish.newton_polished): on smooth functions with the
 simulations' noise level added, it lands on the optimum (found without noise, to 1e-14) with its active constraints
 and terminal conditions held, and it leaves SLSQP's answer where its model does not hold
 (docs/decisions.md#newton-polish)."""
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from ocp.switching import NEWTON_STEP, _newton_polished
+from ocp.shot_polish import NEWTON_STEP, newton_polished
 
 NOISE = 1e-10
 """Relative noise on every function value: a simulation's at rtol 1e-10."""
@@ -48,7 +48,7 @@ def _reference(cost, constraints) -> np.ndarray:
 
 
 def test_an_unconstrained_optimum_is_found_to_the_noise_level():
-    polished = _newton_polished(_start([0.402, 0.698, 1.003]), _noisy(_cost), _inactive, (0.01, 2.0))
+    polished = newton_polished(_start([0.402, 0.698, 1.003]), _noisy(_cost), _inactive, (0.01, 2.0))
     assert np.max(np.abs(polished.x - CENTRE)) < 2e-5  # from 3e-3 off
     assert _cost(polished.x) - _cost(CENTRE) < 1e-10
     assert "polished by" in polished.message and polished.success
@@ -61,7 +61,7 @@ def test_an_active_path_constraint_is_held():
 
     best = _reference(_cost, [{"type": "eq", "fun": lambda z: path(z)[0]}])
     start = best + np.array([2e-3, -2e-3, 1e-3])  # on the constraint, off the optimum along it
-    polished = _newton_polished(_start(list(start)), _noisy(_cost), path, (0.01, 2.0))
+    polished = newton_polished(_start(list(start)), _noisy(_cost), path, (0.01, 2.0))
     assert polished.success and abs(path(polished.x)[0]) <= 1e-9
     assert np.max(np.abs(polished.x - best)) < 2e-5
     assert _cost(polished.x) - _cost(best) < 1e-10 < _cost(start) - _cost(best)
@@ -75,7 +75,7 @@ def test_a_terminal_condition_is_held():
     best = _reference(_cost, [{"type": "eq", "fun": lambda z: terminal(z)[0]}])
     start = best + np.array([2e-3, -2e-3, 0.0])
     start[2] = (0.9 - start[1] ** 2) / start[0]  # on the condition
-    polished = _newton_polished(_start(list(start)), _noisy(_cost), _inactive, (0.01, 2.0), _noisy(terminal))
+    polished = newton_polished(_start(list(start)), _noisy(_cost), _inactive, (0.01, 2.0), _noisy(terminal))
     assert polished.success and abs(terminal(polished.x)[0]) < 1e-7
     assert np.max(np.abs(polished.x - best)) < 2e-5
     assert _cost(polished.x) - _cost(best) < 1e-10 < _cost(start) - _cost(best)
@@ -88,16 +88,16 @@ def test_a_flat_direction_leaves_slsqps_answer():
         return float(d @ d)
 
     start = _start([0.3, 0.701, 0.999])
-    assert _newton_polished(start, _noisy(cost), _inactive, (0.01, 2.0)) is start
+    assert newton_polished(start, _noisy(cost), _inactive, (0.01, 2.0)) is start
 
 
 def test_a_stencil_past_a_bound_leaves_slsqps_answer():
     # a switch within two stencil steps of t = 0, and a final time at the edge of its range
-    assert _newton_polished(s := _start([NEWTON_STEP, 0.7, 1.0]), _cost, _inactive, (0.01, 2.0)) is s
-    assert _newton_polished(s := _start([0.4, 0.7, 2.0 - NEWTON_STEP]), _cost, _inactive, (0.01, 2.0)) is s
+    assert newton_polished(s := _start([NEWTON_STEP, 0.7, 1.0]), _cost, _inactive, (0.01, 2.0)) is s
+    assert newton_polished(s := _start([0.4, 0.7, 2.0 - NEWTON_STEP]), _cost, _inactive, (0.01, 2.0)) is s
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_the_answer_does_not_depend_on_the_noise(seed):
-    polished = _newton_polished(_start([0.399, 0.703, 0.998]), _noisy(_cost, seed), _inactive, (0.01, 2.0))
+    polished = newton_polished(_start([0.399, 0.703, 0.998]), _noisy(_cost, seed), _inactive, (0.01, 2.0))
     assert np.max(np.abs(polished.x - CENTRE)) < 2e-5 and _cost(polished.x) - _cost(CENTRE) < 1e-10

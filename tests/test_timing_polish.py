@@ -8,7 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ocp.switching import BangBang, _earliest_form, shoot_switches
+from ocp.shot_polish import earliest_form
+from ocp.switching import BangBang, shoot_switches
 from problems.max_force import earliest_problem, max_tendon_force
 from problems.min_time import min_time_extension
 
@@ -25,10 +26,10 @@ def _timing_shot(model: str, target: float, switches: tuple[float, float], t_fin
 
 def test_the_polish_applies_to_a_free_time_minimised_against_one_condition() -> None:
     timing = earliest_problem(max_tendon_force("minimal"), 5482.0)
-    assert _earliest_form(timing, np.array([0.2, 0.4, 0.45]))
-    assert not _earliest_form(timing, np.array([0.45]))  # nothing to move but T
-    assert not _earliest_form(min_time_extension("minimal"), np.array([0.2, 0.25]))  # two conditions: a root
-    assert not _earliest_form(max_tendon_force("minimal"), np.array([0.2, 0.4, 0.45]))  # a maximum, no condition
+    assert earliest_form(timing, np.array([0.2, 0.4, 0.45]))
+    assert not earliest_form(timing, np.array([0.45]))  # nothing to move but T
+    assert not earliest_form(min_time_extension("minimal"), np.array([0.2, 0.25]))  # two conditions: a root
+    assert not earliest_form(max_tendon_force("minimal"), np.array([0.2, 0.4, 0.45]))  # a maximum, no condition
 
 
 @pytest.mark.slow
