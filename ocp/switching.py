@@ -70,9 +70,10 @@ values on the intervals beside it, the last one within a few thousandths of the 
 max-force optima in a Bm sweep: 0.34, 0.966, 0.998 over three 6.9 ms intervals, 21 ms against 2 % of its 0.58 s)."""
 
 POLISHED_SHOT_SIMULATIONS = 250
-"""The simulations SLSQP may spend on a timing shot off its bounds, which :func:`earliest` then finishes from where
-SLSQP stopped. With the budget of 500 the simplified complete model's timing spent 431 on SLSQP alone, against 208;
-on an active bound SLSQP must converge for :func:`newton_polished`, and keeps the full budget."""
+"""The simulations SLSQP may spend on a timing shot off its bounds, which :func:`~ocp.shot_polish.earliest` then
+finishes from where SLSQP stopped. With the budget of 500 the simplified complete model's timing spent 431 on SLSQP
+alone, against 208; on an active bound SLSQP must converge for :func:`~ocp.shot_polish.newton_polished`, and keeps
+the full budget."""
 
 MAX_SHOT_SIMULATIONS = 500
 """The simulations an SLSQP shooting may spend before it stops unconverged: converged shootings of the max-force
