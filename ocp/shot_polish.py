@@ -5,7 +5,7 @@ each start. Two polishes finish it: :func:`newton_polished` takes Newton steps o
 active constraints held (a maximum, or a timing on an active bound), and :func:`earliest` finds the earliest final
 time at which one terminal condition can be met (a timing off its bounds) as the root of a smooth maximisation.
 Both work on the shooting's callables (its cost, path margins and terminal misses in scaled unknowns), not on a
-model, so they are tested on smooth functions with added noise.
+model, so the Newton polish is tested on smooth functions with added noise as well as on the models' shots.
 """
 
 from __future__ import annotations
