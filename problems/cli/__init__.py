@@ -20,6 +20,7 @@ from dynamics import SimulationFailed
 from . import params, replay, reproduce, simulate, solve, studies, track
 from .errors import CliError, CliFailure
 from .formatting import DefaultsFormatter
+from .pipe import reader_may_leave
 from .solve_options import with_antagonist
 
 PROG = "kneeocp"
@@ -80,6 +81,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv:  # a bare `kneeocp`: say what it can do, as a usage error (exit 2)
         print(parser.format_help(), end="", file=sys.stderr)
         return 2
+    with reader_may_leave():
+        return _run(parser, argv)
+
+
+def _run(parser: argparse.ArgumentParser, argv: list[str]) -> int:
+    """Parse ``argv`` and run its command; every failure is one line on stderr and an exit status."""
     try:
         args = parser.parse_args(argv)
         _name_the_antagonist(args)
